@@ -13,6 +13,7 @@ CORE = [
     "src/comfort_nodes/comfort_nodes/quality",
     "src/comfort_nodes/comfort_nodes/events",
     "src/comfort_nodes/comfort_nodes/io",
+    "src/comfort_nodes/comfort_nodes/diagnosis",
     "src/track_sim/track_sim/track",
     "src/track_sim/track_sim/wheels",
     "src/track_sim/track_sim/vehicle",

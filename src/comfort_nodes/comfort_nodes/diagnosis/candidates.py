@@ -168,8 +168,8 @@ class FlexibleModes(Candidate):
         order = 2 * np.pi * ctx.r_wheel * f0 / ctx.v
         zeta = half_power_damping(ctx.f, ctx.sp_m.psd[ref][:, 2], f0) if np.isfinite(f0) else 0.02
         ev.init = {"f_hz": f0, "zeta": zeta}
-        ex = max(ex_c, max(ends, default=0.0))
-        pattern = (min(ex_c, np.mean(ends)) - np.mean(mids)) if mids and ends else 0.0
+        ex = float(max([ex_c, *ends]))
+        pattern = (min(float(ex_c), float(np.mean(ends))) - float(np.mean(mids))) if mids and ends else 0.0
         ev.score = _sig((ex - 3.0) / 1.2) * _sig((pattern + 0.5) / 1.0)
         if np.isfinite(f0):
             near = (np.abs(ctx.f / f0 - 1) < 0.25) & (ctx.f > 4.0)
@@ -428,7 +428,7 @@ class SensorMisalignment(Candidate):
             _, cm = signal.coherence(ctx.mf.acc[p][:, 1], ctx.mf.acc[p][:, 2], ctx.meas.fs_hz, nperseg=1024)
             _, cs = signal.coherence(ctx.bf.acc[p][:, 1], ctx.bf.acc[p][:, 2], ctx.meas.fs_hz, nperseg=1024)
             coh.append(float(np.mean(cm) - np.mean(cs)))
-        ev = Evidence(_sig((abs(np.degrees(delta)) - 0.7) / 0.3) * 0.7 + 0.3 * _sig((np.mean(coh) - 0.05) / 0.03),
+        ev = Evidence(_sig((abs(np.degrees(delta)) - 0.7) / 0.3) * 0.7 + 0.3 * _sig((float(np.mean(coh)) - 0.05) / 0.03),
                       init={"roll_rad": delta})
         (ev.for_ if abs(np.degrees(delta)) > 0.7 else ev.against).append(
             f"mean lateral reading differs by {np.mean(my):+.3f} m/s² = gravity leak of {np.degrees(delta):+.2f}° roll")

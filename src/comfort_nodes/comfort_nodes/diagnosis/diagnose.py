@@ -143,6 +143,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
     combo = None
     if len(results) >= 2 and results[0].score > 0.02 and results[0].sim is not None:
         best = results[0]
+        assert best.sim is not None
         say("combination")
         ctx2 = Context(meas, best.sim, backend, x0, fit_mask, {best.key: best.params})
         top: CandidateResult | None = None
@@ -175,8 +176,9 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
         if r.sim is None:
             continue
         edits = r.params if r.kind == "combination" else {r.key: r.params}
-        r.measures_after = gap_measures(meas, r.sim)
-        r.measures_after["reduction"] = reduction(before, r.measures_after)
+        after: dict = dict(gap_measures(meas, r.sim))
+        after["reduction"] = reduction(before, after)
+        r.measures_after = after
         r.held_out = held_out(backend, edits, meas, base, hold_mask, r.sim, r.fit_reduction, check_runs)
     sig = speed_signature([(meas, base), *[(c.rec, c.base) for c in check_runs]], backend.wheel_radius_m)
     return Diagnosis(meas, base, al, x0, bands, sections, events, before, results, combo, sig, check_runs,
@@ -184,7 +186,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
 
 
 def _clean(params: dict) -> dict:
-    out = {}
+    out: dict = {}
     for k, v in params.items():
         if isinstance(v, dict):
             out[k] = _clean(v)

@@ -59,7 +59,7 @@ def held_out(backend: Backend, edits: dict, meas: Recording, base: Recording, ho
     """Shrink of ``edits`` on the held-out part of the main run and on every check run."""
     before = gap_measures(meas, base, holdout_mask)
     after = gap_measures(meas, sim_full, holdout_mask)
-    parts = [{"part": "main run, held-out chainage", "speed_mps": float(meas.speed_mps[holdout_mask].mean()),
+    parts: list[dict] = [{"part": "main run, held-out chainage", "speed_mps": float(meas.speed_mps[holdout_mask].mean()),
               "before": before, "after": after, "reduction": reduction(before, after)}]
     for c in checks:
         s = simulate_edits(backend, edits, c.rec, c.x0_m)

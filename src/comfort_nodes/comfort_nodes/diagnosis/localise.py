@@ -264,6 +264,7 @@ def heatmap_figure(gap: BandGap, path: str) -> str:
         ax.set_xticks(ticks, [f"{gap.fc_hz[i]:.3g}" for i in ticks], rotation=45)
         ax.set_xlabel("1/3-octave band centre (Hz)")
     axs[0].set_yticks(range(len(pos)), pos)
+    assert im is not None
     fig.colorbar(im, ax=axs, label="measured - simulated (dB)")
     fig.savefig(path, dpi=90, bbox_inches="tight")
     plt.close(fig)

@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -66,8 +67,9 @@ class Recording:
         return Recording(self.t_s, self.speed_mps, self.chainage_m, dict(acc), name or self.name, dict(self.meta))
 
     def save_npz(self, path: str | Path) -> None:
-        np.savez_compressed(path, t_s=self.t_s, speed_mps=self.speed_mps, chainage_m=self.chainage_m,
-                            **{f"acc_{p}": a for p, a in self.acc.items()})
+        arrays: dict[str, np.ndarray] = {"t_s": self.t_s, "speed_mps": self.speed_mps, "chainage_m": self.chainage_m,
+                                         **{f"acc_{p}": a for p, a in self.acc.items()}}
+        np.savez_compressed(path, **arrays)  # type: ignore[arg-type]
 
     @classmethod
     def load_npz(cls, path: str | Path) -> Recording:
@@ -112,7 +114,7 @@ def _load_bag(path: Path) -> Recording:
         if not any(c.topic == "/train/odom" for c in conns):
             raise ValueError(f"{path}: no /train/odom topic (nav_msgs/Odometry speed and chainage)")
         for conn, t_ns, raw in reader.messages(connections=conns):
-            msg = reader.deserialize(raw, conn.msgtype)
+            msg: Any = reader.deserialize(raw, conn.msgtype)
             stamp = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec) or t_ns
             if conn.topic == "/train/odom":
                 odom.append((stamp, float(msg.twist.twist.linear.x), float(msg.pose.pose.position.x)))
