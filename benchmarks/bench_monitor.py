@@ -111,9 +111,14 @@ def naive_subscriber(prefix: str, n_topics: int, out: str) -> None:
 
 # ----------------------------------------------------------------------------- driver
 def _env() -> dict[str, str]:
+    """Children's environment: localhost-only discovery, ``$ROS_DOMAIN_ID`` if set (run_all sets a
+    stable one per module), else domain 97."""
+    import os
+
     from track_sim.rosenv import child_env
 
-    env = child_env(97)
+    domain = os.environ.get("ROS_DOMAIN_ID", "")
+    env = child_env(int(domain) if domain.isdigit() else 97)
     env["PYTHONUNBUFFERED"] = "1"
     return env
 

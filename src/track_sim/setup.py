@@ -10,7 +10,7 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test", "tests"]),
-    package_data={PACKAGE: ["py.typed", "presets/*.yaml", "scenarios/*.yaml", "routes/*.yaml"]},
+    package_data={PACKAGE: ["py.typed", "fastdds_profiles.xml", "presets/*.yaml", "scenarios/*.yaml", "routes/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
