@@ -46,6 +46,11 @@ from comfort_nodes.io.imu_cdr import (
     decode_odometry_buffer,
 )
 
+try:  # ISA-L's CRC-32 (same polynomial and result as zlib.crc32, ~8x faster on 4 MB chunks)
+    from isal.isal_zlib import crc32 as _crc32
+except ImportError:  # pragma: no cover - optional speed-up; zlib gives the same values
+    _crc32 = zlib.crc32
+
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 _OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
 _OP_CHUNK, _OP_MSG_INDEX, _OP_CHUNK_INDEX, _OP_DATA_END = 0x06, 0x07, 0x08, 0x0F
@@ -383,7 +388,7 @@ class _McapFile:
             slot[:] = np.frombuffer(data, np.uint8)
         elif comp == "zstd":
             slot = self._zstd_into(data, usize)
-        if slot is not None and not (crc and zlib.crc32(slot.data) != crc):
+        if slot is not None and not (crc and _crc32(slot.data) != crc):
             yield from self._add_to_group(indexes, pos, start, end, usize)
             return
         # anything unusual: the plain path below, which names the problem
@@ -411,7 +416,7 @@ class _McapFile:
             yield ReadBreak(self._issue("corrupt chunk", f"decompression failed ({type(exc).__name__}: {exc}); chunk skipped",
                                         pos, topics, start, end))
             return
-        if len(raw) != usize or (crc and zlib.crc32(raw) != crc):
+        if len(raw) != usize or (crc and _crc32(raw) != crc):
             what = "size mismatch" if len(raw) != usize else "CRC mismatch"
             yield from self._flush_group()
             yield ReadBreak(self._issue("corrupt chunk", f"{what} in chunk data; chunk skipped", pos, topics, start, end))
