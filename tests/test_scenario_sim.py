@@ -139,3 +139,45 @@ def test_packaged_scenarios_load():
     assert "default.yaml" in names
     for name in names:
         Scenario.from_yaml(str(files("track_sim") / "scenarios" / name))
+
+
+def test_geometry_extension_is_seed000_construction():
+    """seed 000 s.2.2-2.3: recording-car data (35 m high-pass) + an extension 35-300 m the same on both rails.
+    Check with the wheel inputs (truth): the left-right difference has no content beyond 35 m (filter skirt
+    aside), while the common vertical does; the spectrum level beyond 35 m is restored (vs the filtered track)."""
+    from scipy.signal import welch
+    base = dict(name="ext", seed=2, speed_mps=50.0, duration_s=100.0, positions=("centre",), truth=True,
+                irregularity={"family": "german_low", "lambda_min_m": 1.0, "lambda_max_m": 300.0})
+    ext = simulate(Scenario(**base, geometry_extension={"cutoff_m": 35.0, "lambda_max_m": 300.0}))
+    filt = simulate(Scenario(**base, geometry_filter_m=35.0))
+    plain = simulate(Scenario(**base))
+    fs = 256.0
+
+    def band(x, lam_lo, lam_hi):   # variance between wavelengths lam_lo..lam_hi at 50 m/s
+        f, p = welch(x, fs, nperseg=8192)
+        m = (f >= 50.0 / lam_hi) & (f <= 50.0 / lam_lo)
+        return float(np.sum(p[m]) * (f[1] - f[0]))
+    z = {k: r.excitation["vertical_m"] for k, r in (("ext", ext), ("filt", filt), ("plain", plain))}
+    diff = {k: v[0] - v[1] for k, v in z.items()}
+    mean = {k: 0.5 * (v[0] + v[1]) for k, v in z.items()}
+    # cross level 60-250 m: far below the independent-rail track's
+    assert band(diff["ext"], 60, 250) < 0.05 * band(diff["plain"], 60, 250)
+    # common vertical 60-250 m: restored to the spectrum level (filtered track has < 10 % of it)
+    assert 0.5 < band(mean["ext"], 60, 250) / band(mean["plain"], 60, 250) < 2.0
+    assert band(mean["filt"], 60, 250) < 0.1 * band(mean["plain"], 60, 250)
+    # below 35 m the extended track is the recording-car data (same as the filtered one)
+    assert np.allclose(band(diff["ext"], 2, 10), band(diff["filt"], 2, 10), rtol=1e-6)
+
+
+def test_geometry_extension_validation():
+    with pytest.raises(ValueError, match="geometry_extension: unknown key"):
+        Scenario.from_dict({"geometry_extension": {"cut": 35}})
+    with pytest.raises(ValueError, match="give one"):
+        Scenario.from_dict({"geometry_extension": {}, "geometry_filter_m": 35.0}).validate()
+    with pytest.raises(ValueError, match="lambda_max_m"):
+        Scenario.from_dict({"geometry_extension": {"cutoff_m": 35.0, "lambda_max_m": 20.0}}).validate()
+    with pytest.raises(ValueError, match="identical_rails"):
+        Scenario.from_dict({"geometry_extension": {"identical_rails": "yes"}}).validate()
+    s = Scenario.from_dict({"geometry_extension": {"cutoff_m": 35}})
+    s.validate()
+    assert s.extension() == {"cutoff_m": 35.0, "lambda_max_m": 300.0, "identical_rails": True}

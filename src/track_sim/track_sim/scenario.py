@@ -15,6 +15,7 @@ Example::
     speed_kmh: 200
     irregularity: {family: german_low, lambda_min_m: 1.0, lambda_max_m: 150.0}
     geometry_filter_m: null          # 35.0 = recording-car high-pass (wavelengths > 35 m removed)
+    geometry_extension: null         # {cutoff_m: 35, lambda_max_m: 300, identical_rails: true}: seed 000 s.2.3
     wheels: [{wheel: 0, order: 4, amplitude_m: 1.0e-4, phase_rad: 0.0}]
     wheel_defects: {defects: [{wheelset: 0, side: right, flats: [{length_m: 0.05}]}]}   # track_sim.wheels
     sensors: {positions: [front_bogie, front_5m, centre, rear_5m, rear_bogie], imu: {fs_hz: 256}}
@@ -44,6 +45,7 @@ from .vehicle.presets import get_preset
 from .vehicle.time_solver import solve_linear, solve_nonlinear
 
 SOLVERS = ("frequency", "time", "time_nonlinear")
+GEOMETRY_EXTENSION_DEFAULTS: dict[str, Any] = {"cutoff_m": 35.0, "lambda_max_m": 300.0, "identical_rails": True}
 NL_SUBSTEPS = 8   # nonlinear contact steps per solver sample (512 Hz x 8 = 4096 Hz)
 EFFECTS = ("flexible_modes", "polygon", "irregularity", "lateral", "vertical", "quasi_static")
 
@@ -74,6 +76,10 @@ class Scenario:
     irregularity: dict[str, Any] | None = field(default_factory=lambda: {"family": "german_low"})
     irregularity_scale: float = 1.0
     geometry_filter_m: float | None = None
+    # seed 000 s.2.2-2.3 'extended track geometry': the irregularity through the recording car's high-pass at
+    # cutoff_m, plus an independent sample of the same spectrum for cutoff_m..lambda_max_m (power-complementary,
+    # track.measured.extend_geometry), the same on both rails when identical_rails (no cross level/gauge there)
+    geometry_extension: dict[str, Any] | None = None
     wheels: tuple[WheelPolygon, ...] = ()
     positions: tuple[Any, ...] = DEFAULT_POSITIONS
     imu: ImuConfig = ImuConfig()
@@ -112,7 +118,8 @@ class Scenario:
     def from_dict(cls, data: dict[str, Any]) -> Scenario:
         allowed = {"name", "seed", "duration_s", "length_m", "start_chainage_m", "vehicle", "speed_mps",
                    "speed_kmh", "irregularity", "irregularity_scale", "geometry_filter_m", "wheels", "sensors",
-                   "solver", "effects", "allow_unstable", "truth", "alignment", "route", "wheel_defects"}
+                   "solver", "effects", "allow_unstable", "truth", "alignment", "route", "wheel_defects",
+                   "geometry_extension"}
         unknown = sorted(set(data) - allowed)
         if unknown:
             raise ValueError(f"unknown key(s) {unknown}; allowed: {sorted(allowed)}")
@@ -125,6 +132,15 @@ class Scenario:
                 kw[k] = _num(data, k)
         if data.get("geometry_filter_m") is not None:
             kw["geometry_filter_m"] = _num(data, "geometry_filter_m")
+        if data.get("geometry_extension") is not None:
+            ext = data["geometry_extension"]
+            if not isinstance(ext, dict):
+                raise ValueError("geometry_extension: must be a mapping {cutoff_m, lambda_max_m, identical_rails}")
+            bad = sorted(set(ext) - set(GEOMETRY_EXTENSION_DEFAULTS))
+            if bad:
+                raise ValueError(f"geometry_extension: unknown key(s) {bad}; allowed: {sorted(GEOMETRY_EXTENSION_DEFAULTS)}")
+            kw["geometry_extension"] = {k: (v if k == "identical_rails" else _num(ext, k, "geometry_extension."))
+                                        for k, v in ext.items()}
         if "speed_kmh" in data and "speed_mps" in data:
             raise ValueError("give speed_kmh or speed_mps, not both")
         if "speed_kmh" in data:
@@ -250,6 +266,17 @@ class Scenario:
         if self.geometry_filter_m is not None:
             need(_is_real(self.geometry_filter_m) and 3.0 <= float(self.geometry_filter_m) <= 1000.0,
                  f"geometry_filter_m = {self.geometry_filter_m}: allowed [3, 1000] m or null")
+        if self.geometry_extension is not None:
+            ext = self.extension()
+            need(self.geometry_filter_m is None,
+                 "geometry_extension and geometry_filter_m: give one (the extension already contains the filter)")
+            need(self.irregularity is not None and self.route is None,
+                 "geometry_extension: needs an 'irregularity' spectrum (not a route)")
+            need(_is_real(ext["cutoff_m"]) and 3.0 <= ext["cutoff_m"] <= 1000.0,
+                 f"geometry_extension.cutoff_m = {ext['cutoff_m']}: allowed [3, 1000] m")
+            need(_is_real(ext["lambda_max_m"]) and ext["cutoff_m"] < ext["lambda_max_m"] <= 5000.0,
+                 f"geometry_extension.lambda_max_m = {ext['lambda_max_m']}: allowed (cutoff_m, 5000] m")
+            need(isinstance(ext["identical_rails"], bool), "geometry_extension.identical_rails: true or false")
         self.imu.validate()
         need(len(self.positions) > 0, "sensors.positions: at least one position")
         params = self.vehicle_params()
@@ -279,6 +306,10 @@ class Scenario:
              f"{params.max_speed_mps:.1f} m/s (set allow_unstable: true to force)")
 
     # ---- derived --------------------------------------------------------------------------------
+    def extension(self) -> dict[str, Any]:
+        """``geometry_extension`` with defaults filled in (seed 000: 35 m, 300 m, identical rails)."""
+        return {**GEOMETRY_EXTENSION_DEFAULTS, **(self.geometry_extension or {})}
+
     def vehicle_params(self) -> VehicleParams:
         params = get_preset(self.preset, self.payload)
         params = with_overrides(params, self.overrides)
@@ -463,6 +494,13 @@ class _Excitation:
             if scen.geometry_filter_m:
                 from .track.measured import recording_car_filter
                 irr = recording_car_filter(irr, float(scen.geometry_filter_m))
+            elif scen.geometry_extension is not None:
+                from .track.measured import extend_geometry, recording_car_filter
+                ext = scen.extension()
+                irr = extend_geometry(recording_car_filter(irr, float(ext["cutoff_m"])), spec,
+                                      cutoff_wavelength_m=float(ext["cutoff_m"]),
+                                      lambda_max_m=float(ext["lambda_max_m"]), seed=scen.seed + 100_003,
+                                      identical_rails=bool(ext["identical_rails"]))
             self.irr = irr
 
     def inputs(self, s_centre: np.ndarray) -> np.ndarray:

@@ -46,13 +46,23 @@ ISO2631_TOTAL = (("seat x", 0, "Wd", 1.0), ("seat y", 1, "Wd", 1.0), ("seat z", 
 SEAT_PAN_PROXY = (("seat x", 0, "Wd", 1.0), ("seat y", 1, "Wd", 1.0), ("seat z", 2, "Wk", 1.0))
 
 
+#: seed 000 s.4.1: "0.356 m/s^2 when applying a low-pass filter at 30 Hz to all the accelerations. The remaining
+#: comparisons are therefore limited to 30 Hz." (filter type not given: 4th-order Butterworth, zero phase, ASSUMED)
+SEED000_LOWPASS_HZ = 30.0
+
+
 def axis_values_mps2(scen: Scenario, position: str = "seat",
-                     terms: tuple[tuple[str, int, str, float], ...] = ISO2631_TOTAL) -> dict[str, float]:
-    """Factor x r.m.s. weighted acceleration of each ISO 2631-1 term (first 2 s dropped: filter settling)."""
+                     terms: tuple[tuple[str, int, str, float], ...] = ISO2631_TOTAL,
+                     lowpass_hz: float | None = SEED000_LOWPASS_HZ) -> dict[str, float]:
+    """Factor x r.m.s. weighted acceleration of each ISO 2631-1 term (first 2 s dropped: filter settling);
+    all accelerations low-passed at ``lowpass_hz`` first (seed 000 s.4.1; None: off)."""
     from comfort_nodes.weighting import weight
     r = simulate(scen)
     acc = r.imu[position].acc_mps2
     fs = scen.imu.fs_hz
+    if lowpass_hz:
+        import scipy.signal
+        acc = scipy.signal.sosfiltfilt(scipy.signal.butter(4, lowpass_hz, fs=fs, output="sos"), acc, axis=0)
     skip = int(2 * fs)
     out = {}
     for name, axis, w, factor in terms:
@@ -62,9 +72,10 @@ def axis_values_mps2(scen: Scenario, position: str = "seat",
 
 
 def overall_weighted_mps2(scen: Scenario, position: str = "seat",
-                          terms: tuple[tuple[str, int, str, float], ...] = ISO2631_TOTAL) -> float:
+                          terms: tuple[tuple[str, int, str, float], ...] = ISO2631_TOTAL,
+                          lowpass_hz: float | None = SEED000_LOWPASS_HZ) -> float:
     """ISO 2631-1 overall value sqrt(sum (k a_w)^2) over ``terms`` (default: seed 000's total value)."""
-    return float(np.sqrt(sum(v**2 for v in axis_values_mps2(scen, position, terms).values())))
+    return float(np.sqrt(sum(v**2 for v in axis_values_mps2(scen, position, terms, lowpass_hz).values())))
 
 
 def n_mv_of(scen: Scenario, position: str = "front_bogie") -> float:
@@ -92,18 +103,31 @@ def seed000_hst_track(speed_kmh: float, **kw: Any) -> Scenario:
     return Scenario(**base)
 
 
-def seed000_findings(family: str = "german_low", terms: tuple[tuple[str, int, str, float], ...] = ISO2631_TOTAL
+#: seed 000 s.2.2-2.3: recording-car data (35 m high-pass) + 'extended track geometry' 35-300 m, the same on
+#: the two rails (s.3.2/s.4.1 name this as the cause of the under-predicted roll)
+SEED000_EXTENSION = {"cutoff_m": 35.0, "lambda_max_m": 300.0, "identical_rails": True}
+
+
+def seed000_findings(family: str = "german_low", terms: tuple[tuple[str, int, str, float], ...] = ISO2631_TOTAL,
+                     construction: str = "extended", lowpass_hz: float | None = SEED000_LOWPASS_HZ
                      ) -> list[tuple[str, float, float, float]]:
-    """Rows (finding, published, predicted, predicted/published) on a track of spectrum ``family``."""
+    """Rows (finding, published, predicted, predicted/published) on a track of spectrum ``family``.
+
+    ``construction="extended"`` builds the track as seed 000 did (recording-car data high-passed at 35 m plus
+    an extension 35-300 m identical on both rails, ``SEED000_EXTENSION``); the '>35 m removed' run is the
+    recording-car data alone. ``"plain"``: the spectrum 1-300 m on independent rails (before H4c)."""
     irr = {"family": family, "lambda_min_m": 1.0, "lambda_max_m": 300.0}
+    full: dict[str, Any] = {"geometry_extension": dict(SEED000_EXTENSION)} if construction == "extended" else {}
+    if construction not in ("extended", "plain"):
+        raise ValueError(f"construction {construction!r}: 'extended' or 'plain'")
 
     def ow(v: float, **kw: Any) -> float:
-        return overall_weighted_mps2(seed000_hst_track(v, irregularity=irr, **kw), terms=terms)
-    aw = {v: ow(v) for v in (200, 250, 300, 400)}
+        return overall_weighted_mps2(seed000_hst_track(v, irregularity=irr, **kw), terms=terms, lowpass_hz=lowpass_hz)
+    aw = {v: ow(v, **full) for v in (200, 250, 300, 400)}
     filt = {v: ow(v, geometry_filter_m=35.0) for v in (250, 400)}
     eff = {"flexible_modes": False, "polygon": True, "irregularity": True, "lateral": True, "vertical": True,
            "quasi_static": True}
-    rigid = {v: ow(v, effects=eff) for v in (200, 400)}
+    rigid = {v: ow(v, effects=eff, **full) for v in (200, 400)}
     pred = {
         "a_w(300)/a_w(200)": aw[300] / aw[200],
         "a_w(400)/a_w(200)": aw[400] / aw[200],
@@ -113,6 +137,22 @@ def seed000_findings(family: str = "german_low", terms: tuple[tuple[str, int, st
         "underestimate no flexible modes, 400 km/h": 1 - rigid[400] / aw[400],
     }
     return [(k, SEED000_PUBLISHED[k], pred[k], pred[k] / SEED000_PUBLISHED[k]) for k in SEED000_PUBLISHED]
+
+
+def seed000_contributions(family: str = "german_low", speeds_kmh: tuple[float, ...] = (200, 250, 300, 350, 400)
+                          ) -> list[tuple[float, float, float, float]]:
+    """Seed 000 Fig. 9 analogue: rows (speed, all, vertical irregularities only, lateral irregularities only)
+    of the overall weighted acceleration (m/s^2) on the extended track. Seed 000 s.4.2: 'At all speeds, the
+    vibration caused by the vertical irregularities dominates the overall level'."""
+    irr = {"family": family, "lambda_min_m": 1.0, "lambda_max_m": 300.0}
+    on = {k: True for k in ("flexible_modes", "polygon", "irregularity", "lateral", "vertical", "quasi_static")}
+    rows = []
+    for v in speeds_kmh:
+        vals = [overall_weighted_mps2(seed000_hst_track(v, irregularity=irr, geometry_extension=dict(SEED000_EXTENSION),
+                                                        effects={**on, **off}))
+                for off in ({}, {"lateral": False}, {"vertical": False})]
+        rows.append((float(v), *vals))
+    return rows
 
 
 def lrv_scenario(speed_kmh: float, scale: float, wheels: tuple[WheelPolygon, ...] = (),
@@ -218,3 +258,17 @@ def seed004_polygon_plausibility(order: int = 6, amplitude_m: float = 1e-4, spee
     out["closed_form_floor_over_axle"] = two_stage_transmissibility(params, out["frequency_hz"])
     out["needed_floor_over_axle"] = out["thesis_floor_increment_mps2"] / out["model_axle_increment_mps2"]
     return out
+
+
+def _main() -> None:
+    """``python -m track_sim.vehicle.validation``: seed 000 findings (extended track) and the Fig. 9 analogue."""
+    print(f"{'finding':45s} {'published':>9s} {'predicted':>9s} {'ratio':>6s}  within x1.5")
+    for name, pub, pred, ratio in seed000_findings():
+        print(f"{name:45s} {pub:9.3f} {pred:9.3f} {ratio:6.2f}  {'yes' if 1 / 1.5 <= ratio <= 1.5 else 'no'}")
+    print("overall weighted acceleration [m/s^2] (seed 000 Fig. 9 analogue): speed, all, vertical irr., lateral irr.")
+    for v, a, vv, ll in seed000_contributions():
+        print(f"  {v:5.0f} km/h  {a:.3f}  {vv:.3f}  {ll:.3f}{'  <- lateral dominates' if ll > vv else ''}")
+
+
+if __name__ == "__main__":
+    _main()
