@@ -92,17 +92,38 @@ def _u32(buf: npt.NDArray[np.uint8], offs: npt.NDArray[np.int64], big: npt.NDArr
     return np.where(big, be, le)
 
 
+def _field_view(block: npt.NDArray[Any], byte_offset: int, dtype: str) -> npt.NDArray[Any]:
+    """Column ``dtype`` at ``byte_offset`` of every row of a contiguous 1-D array of fixed-size
+    rows (e.g. gathered ``V16`` message heads): a strided view, no copy."""
+    return np.ndarray(block.shape, dtype=dtype, buffer=block, offset=byte_offset, strides=block.strides)
+
+
+def gather_rows(buf: npt.NDArray[np.uint8], offsets: npt.NDArray[np.int64], width: int) -> npt.NDArray[np.void]:
+    """``buf[o : o + width]`` for every ``o`` of ``offsets`` as one contiguous ``V<width>`` array
+    (one fancy-indexed pass over ``buf``: the cost is per row, nearly independent of ``width`` up
+    to ~64 bytes, so neighbouring fields are read together). Offsets must satisfy
+    ``0 <= o <= len(buf) - width``."""
+    return byte_view(buf, f"V{width}")[offsets]
+
+
 def decode_imu_buffer(
     buf: npt.NDArray[np.uint8] | bytes | memoryview,
     offsets: npt.ArrayLike,
     lengths: npt.ArrayLike,
     fields: Sequence[str] = ("linear_acceleration",),
+    heads: npt.NDArray[np.void] | None = None,
 ) -> ImuArrays:
     """Decode the CDR ``sensor_msgs/Imu`` messages at ``buf[offsets[i] : offsets[i] + lengths[i]]``.
 
     ``fields`` picks which of :data:`ALL_FIELDS` to decode (the stamp is always decoded).
     Messages with an unknown encapsulation, an implausible frame_id length or too few bytes are
     left out and listed in ``bad_index``; the output keeps the input order otherwise.
+    ``heads`` (optional): the first 16 bytes of every message as a ``V16`` array (encapsulation,
+    stamp, frame_id length), if the caller has already read them (the MCAP reader gathers them
+    with the record headers); otherwise they are gathered here.
+
+    Reads: one gather of the 16-byte heads and one gather per requested field (all its float64
+    at once), whatever the byte order; messages are grouped by (byte order, frame_id length).
     """
     u8 = np.frombuffer(buf, dtype=np.uint8) if not isinstance(buf, np.ndarray) else buf
     off = np.asarray(offsets, dtype=np.int64)
@@ -110,16 +131,24 @@ def decode_imu_buffer(
     unknown = [f for f in fields if f not in _FIELDS]
     if unknown:
         raise ValueError(f"unknown Imu fields {unknown}; choose from {ALL_FIELDS}")
-    ok = (ln >= 4 + 12 + 1 + _TAIL) & (off >= 0) & (off + ln <= u8.shape[0])
-    safe_off = np.where(ok, off, 0) if not ok.all() else off
-    if u8.shape[0] < 2:
-        ok[:] = False
-        safe_off = np.zeros_like(off)
-    hdr = byte_view(u8, "<u2")[safe_off] if u8.shape[0] >= 2 else np.zeros(off.shape, np.uint16)
+    size = u8.shape[0]
+    ok = (ln >= 4 + 12 + 1 + _TAIL) & (off >= 0) & (off + ln <= size)
+    all_in = bool(ok.all())
+    if heads is None or heads.shape != off.shape or heads.dtype.itemsize != 16:
+        if size < 16:
+            ok[:] = False
+            heads = np.zeros(off.shape, "V16")
+        else:
+            heads = gather_rows(u8, off if all_in else np.where(ok, off, 0), 16)
     # bytes 0-1 of the encapsulation header: 00 01 = CDR_LE, 00 00 = CDR_BE
-    ok &= (hdr == 0x0100) | (hdr == 0)
+    hdr = _field_view(heads, 0, "<u2")
+    le = hdr == 0x0100
     big = hdr == 0
-    flen = _u32(u8, np.where(ok, safe_off + 12, 0), big & ok) if off.size else np.empty(0, np.int64)
+    any_big = bool(big.any())
+    ok &= le | big
+    flen = _field_view(heads, 12, "<u4").astype(np.int64)
+    if any_big:
+        flen = np.where(big, _field_view(heads, 12, ">u4"), flen)
     pay = 4
     data_off = pay + ((12 + flen + 7) // 8) * 8  # align8 relative to the payload start
     ok &= (flen >= 1) & (data_off + _TAIL <= ln)
@@ -129,7 +158,7 @@ def decode_imu_buffer(
 
     m = idx_ok.shape[0]
     t_ns = np.empty(m, np.int64)
-    out: dict[str, npt.NDArray[np.float64]] = {f: np.empty((m, _FIELDS[f][1])) for f in fields}
+    out: dict[str, npt.NDArray[np.float64]] = {}
     groups: list[tuple[int, npt.NDArray[np.int64], npt.NDArray[np.int64] | slice]] = []
     if m:
         # one group per (byte order, frame_id length): inside a group every field sits at the same offset
@@ -141,22 +170,29 @@ def decode_imu_buffer(
             for k in np.unique(key).tolist():
                 where = np.flatnonzero(key == k)
                 groups.append((int(k), idx_ok[where], where))
+    single = len(groups) == 1 and isinstance(groups[0][2], slice)
+    if not single:
+        out = {f: np.empty((m, _FIELDS[f][1])) for f in fields}
     for k, sel, dst in groups:
         order = ">" if k & 1 else "<"
-        base = off if all_ok and isinstance(dst, slice) else off[sel]  # all messages: no gather copy
-        sec = byte_view(u8, order + "i4")[base + pay].astype(np.int64)
-        nsec = byte_view(u8, order + "u4")[base + pay + 4].astype(np.int64)
-        t_ns[dst] = sec * 1_000_000_000 + nsec
+        whole = all_ok and isinstance(dst, slice)
+        base = off if whole else off[sel]  # all messages: no gather copy
+        hd = heads if whole else heads[sel]
+        t = _field_view(hd, 4, order + "i4").astype(np.int64) * 1_000_000_000 + _field_view(hd, 8, order + "u4")
+        if single:
+            t_ns = t
+        else:
+            t_ns[dst] = t
         d0 = pay + ((12 + (k >> 1) + 7) // 8) * 8
-        f8 = byte_view(u8, order + "f8")
         for f in fields:
             rel, cnt = _FIELDS[f]
-            dest = out[f]
-            for j in range(cnt):
-                if isinstance(dst, slice):
-                    dest[:, j] = f8[base + (d0 + rel + 8 * j)]
-                else:
-                    dest[dst, j] = f8[base + (d0 + rel + 8 * j)]
+            vals = gather_rows(u8, base + (d0 + rel), 8 * cnt).view(order + "f8").reshape(-1, cnt)
+            if single:
+                out[f] = vals if order == "<" and np.dtype("<f8") == np.float64 else vals.astype(np.float64)
+            else:
+                out[f][dst] = vals
+    for f in fields:
+        out.setdefault(f, np.empty((0, _FIELDS[f][1])))
     frame_ids: tuple[str, ...] = ()
     if groups:
         seen: dict[str, None] = {}
