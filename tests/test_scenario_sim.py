@@ -181,3 +181,58 @@ def test_geometry_extension_validation():
     s = Scenario.from_dict({"geometry_extension": {"cutoff_m": 35}})
     s.validate()
     assert s.extension() == {"cutoff_m": 35.0, "lambda_max_m": 300.0, "identical_rails": True}
+
+
+def _seat_run(seat, **kw):
+    return simulate(Scenario(name="seat", seed=4, speed_mps=55.0, duration_s=60.0,
+                             positions=("centre", {"name": "seat", "x_m": -7.1, "y_m": 1.0}), seat=seat, **kw))
+
+
+def test_seat_channels_default_set_is_seed000_unity():
+    """sensors.seat: true -> seed 000 s.3.3 channels; unity H: the floor signal of the first position, no DC;
+    the fore-and-aft backrest comes from the vertical floor acceleration (seed 000 Fig. 6e)."""
+    r = _seat_run(True)
+    assert sorted(r.seat) == sorted(["seat_pan_x", "seat_pan_y", "seat_pan_z", "backrest_x", "backrest_y", "backrest_z"])
+    floor = r.imu["centre"].acc_mps2
+    z = floor[:, 2] - floor[:, 2].mean()
+    assert np.allclose(r.seat["seat_pan_z"], z, atol=1e-9)
+    assert np.allclose(r.seat["backrest_x"], z, atol=1e-9)
+    assert np.allclose(r.seat["seat_pan_y"], floor[:, 1] - floor[:, 1].mean(), atol=1e-9)
+    assert abs(r.seat["seat_pan_z"].mean()) < 1e-9
+    # chunks carry no seat channels (simulate() only); IMU samples unchanged by the seat key
+    r0 = _seat_run(None)
+    assert r0.seat is None and np.array_equal(r0.imu["centre"].acc_mps2, floor)
+
+
+def test_seat_sdof_and_measured_csv_transmissibility(tmp_path):
+    """H = G_ab/G_aa (seed 000 eq. 1) re-estimated from the simulated floor and seat signals equals the SDOF
+    closed form (1 + 2j zeta r)/(1 - r^2 + 2j zeta r) within 5 %; a measured H written to CSV gives the same."""
+    from track_sim.sensors.seat import SeatChannel, Transmissibility, estimate_transmissibility, write_transmissibility_csv
+    fn, zeta = 4.5, 0.3
+    r = _seat_run({"position": "seat", "channels": {"z": {"from": "z", "sdof": {"f_hz": fn, "zeta": zeta}}}})
+    a = r.imu["seat"].acc_mps2[:, 2]
+    t = estimate_transmissibility(a - a.mean(), r.seat["z"], 256.0, nperseg=2048)
+    for f0 in (1.0, 2.0, 4.5, 8.0, 12.0):
+        k = int(np.argmin(abs(t.freq_hz - f0)))
+        rr = t.freq_hz[k] / fn
+        h = (1 + 2j * zeta * rr) / (1 - rr**2 + 2j * zeta * rr)
+        assert abs(t.h[k] - h) < 0.05 * abs(h), f0
+    f = np.linspace(0.0, 128.0, 4097)
+    meas = Transmissibility(f, SeatChannel("z", 2, sdof_f_hz=fn, sdof_zeta=zeta).response(f), np.ones_like(f))
+    write_transmissibility_csv(str(tmp_path / "h.csv"), meas)
+    r2 = _seat_run({"position": "seat", "channels": {"z": {"from": "z", "csv": str(tmp_path / "h.csv")}}})
+    assert np.sqrt(np.mean((r2.seat["z"] - r.seat["z"]) ** 2)) < 0.01 * np.std(r.seat["z"])
+
+
+def test_seat_key_validation():
+    base = {"sensors": {"positions": ["centre"]}}
+    for seat, msg in (({"channels": {"a": {"from": "q"}}}, "from"),
+                      ({"channels": {"a": {"from": "z", "gain": 1, "csv": "x"}}}, "one of"),
+                      ({"chanels": {}}, "unknown key"),
+                      ({"channels": {"a": {"from": "z", "sdof": {"f_hz": 4.0}}}}, "sdof"),
+                      ({"channels": {"a": {"from": "z", "gain": "1"}}}, "gain"),
+                      ({"position": "rear_bogie"}, "not one of sensors.positions"),
+                      ({"channels": {"a": {"from": "z", "csv": "/nonexistent.csv"}}}, "csv")):
+        with pytest.raises(ValueError, match=msg):
+            Scenario.from_dict({**base, "sensors": {**base["sensors"], "seat": seat}}).validate()
+    Scenario.from_dict({**base, "sensors": {**base["sensors"], "seat": True}}).validate()

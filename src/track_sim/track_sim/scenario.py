@@ -19,6 +19,8 @@ Example::
     wheels: [{wheel: 0, order: 4, amplitude_m: 1.0e-4, phase_rad: 0.0}]
     wheel_defects: {defects: [{wheelset: 0, side: right, flats: [{length_m: 0.05}]}]}   # track_sim.wheels
     sensors: {positions: [front_bogie, front_5m, centre, rear_5m, rear_bogie], imu: {fs_hz: 256}}
+    # optional seat-pan/backrest channels (seed 000 eq. 1, s.3.3), simulate() only: {position, channels}
+    # e.g. seat: {position: rear_bogie, channels: {seat_pan_z: {from: z, sdof: {f_hz: 4.5, zeta: 0.3}}}}
     solver: {kind: frequency, oversample: 2, segment_s: 300}
     effects: {flexible_modes: true, polygon: true, irregularity: true, lateral: true}
     allow_unstable: false
@@ -93,6 +95,8 @@ class Scenario:
     alignment: dict[str, Any] | None = None
     route: str | dict[str, Any] | None = None
     wheel_defects: dict[str, Any] | None = None
+    # sensors.seat: seat-pan/backrest channels through a transmissibility (sensors.seat), None = off
+    seat: dict[str, Any] | None = None
 
     # ---- construction ---------------------------------------------------------------------------
     @classmethod
@@ -182,9 +186,11 @@ class Scenario:
                                                 f"wheels[{i}].")))
             kw["wheels"] = tuple(wheels)
         sensors = data.get("sensors", {}) or {}
-        bad = sorted(set(sensors) - {"positions", "imu"})
+        bad = sorted(set(sensors) - {"positions", "imu", "seat"})
         if bad:
-            raise ValueError(f"sensors: unknown key(s) {bad}; allowed: ['imu', 'positions']")
+            raise ValueError(f"sensors: unknown key(s) {bad}; allowed: ['imu', 'positions', 'seat']")
+        if sensors.get("seat") is not None and sensors.get("seat") is not False:
+            kw["seat"] = {} if sensors["seat"] is True else sensors["seat"]
         if "positions" in sensors:
             kw["positions"] = tuple(sensors["positions"])
         if "imu" in sensors:
@@ -280,8 +286,10 @@ class Scenario:
         self.imu.validate()
         need(len(self.positions) > 0, "sensors.positions: at least one position")
         params = self.vehicle_params()
-        for p in self.positions:
-            from_spec(p, params)
+        names = [from_spec(p, params).name for p in self.positions]
+        if self.seat is not None:
+            pos, _ = self.seat_channels()
+            need(pos is None or pos in names, f"sensors.seat.position = {pos!r}: not one of sensors.positions {names}")
         for i, w in enumerate(self.wheels):
             need(_is_real(w.amplitude_m) and _is_real(w.phase_rad),
                  f"wheels[{i}]: amplitude_m = {w.amplitude_m!r}, phase_rad = {w.phase_rad!r}: must be finite numbers")
@@ -306,6 +314,11 @@ class Scenario:
              f"{params.max_speed_mps:.1f} m/s (set allow_unstable: true to force)")
 
     # ---- derived --------------------------------------------------------------------------------
+    def seat_channels(self) -> tuple[str | None, tuple[Any, ...]]:
+        """(floor position name or None = the first, ``sensors.seat.SeatChannel`` tuple) of ``seat``."""
+        from .sensors.seat import seat_channels_from_dict
+        return seat_channels_from_dict(self.seat)
+
     def extension(self) -> dict[str, Any]:
         """``geometry_extension`` with defaults filled in (seed 000: 35 m, 300 m, identical rails)."""
         return {**GEOMETRY_EXTENSION_DEFAULTS, **(self.geometry_extension or {})}
@@ -433,6 +446,8 @@ class SimulationResult:
     chainage_m: np.ndarray
     excitation: dict[str, np.ndarray] | None = None
     scenario: Scenario | None = None
+    # sensors.seat channels (m/s^2, no DC, IMU rate), filled by simulate() only (zero-phase FFT filter of the run)
+    seat: dict[str, np.ndarray] | None = None
 
     @staticmethod
     def concatenate(parts: list[SimulationResult]) -> SimulationResult:
@@ -681,9 +696,15 @@ def _slice(r: SimulationResult, a: int, b: int) -> SimulationResult:
 
 
 def simulate(scenario: Scenario, progress: bool = False) -> SimulationResult:
-    """Whole run at once (concatenation of :func:`simulate_chunks` with segment-sized chunks)."""
-    return SimulationResult.concatenate(list(simulate_chunks(scenario, chunk_s=scenario.segment_s,
-                                                             progress=progress)))
+    """Whole run at once (concatenation of :func:`simulate_chunks` with segment-sized chunks), plus the
+    ``sensors.seat`` channels when asked (the floor IMU signal of that position through H, seed 000 s.3.3)."""
+    res = SimulationResult.concatenate(list(simulate_chunks(scenario, chunk_s=scenario.segment_s,
+                                                            progress=progress)))
+    if scenario.seat is not None:
+        from .sensors.seat import seat_signals
+        pos, channels = scenario.seat_channels()
+        res.seat = seat_signals(res.imu[pos or next(iter(res.imu))].acc_mps2, scenario.imu.fs_hz, channels)
+    return res
 
 
 def load(path: str | Path) -> Scenario:
