@@ -60,6 +60,7 @@ class Diagnosis:
     backend_name: str
     n_sims: int = 0
     wheel_radius_m: float = 0.46
+    runner_up: list[dict] = field(default_factory=list)  # the conditional (given the best) stage, per candidate
 
     @property
     def ranking(self) -> list[str]:
@@ -141,6 +142,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
                                        fr.sim))
     results.sort(key=lambda r: -r.score)
     combo = None
+    runner_up: list[dict] = []
     if len(results) >= 2 and results[0].score > 0.02 and results[0].sim is not None:
         best = results[0]
         assert best.sim is not None
@@ -152,11 +154,15 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
             cand = BY_KEY[r.key]
             ev = cand.evidence(ctx2)
             if ev.score < 0.3:
+                runner_up.append({"key": r.key, "signature_score": round(ev.score, 4), "fitted": False})
                 continue
             fr = cand.fit(ctx2, ev)
             red2 = fr.reduction if fr.reduction is not None else ((ctx2.d0 - fr.distance_db) / ctx2.d0 if ctx2.d0 > 0 else 0.0)
             tol = tolerance_factor(r.key, fr.params, param_tolerance)
             conditional.append((_score(red2, ev.score) * tol, r.key))
+            runner_up.append({"key": r.key, "signature_score": round(ev.score, 4), "fitted": True,
+                              "reduction": float(red2), "tolerance_factor": tol,
+                              "score": _score(red2, ev.score) * tol, "params": _clean(fr.params)})
             if tol < 0.5:
                 continue
             if red2 > 0.15 and (top is None or _score(red2, ev.score) > top.score):
@@ -182,7 +188,8 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
         r.held_out = held_out(backend, edits, meas, base, hold_mask, r.sim, r.fit_reduction, check_runs)
     sig = speed_signature([(meas, base), *[(c.rec, c.base) for c in check_runs]], backend.wheel_radius_m)
     return Diagnosis(meas, base, al, x0, bands, sections, events, before, results, combo, sig, check_runs,
-                     getattr(backend, "name", "backend"), getattr(backend, "n_sims", 0) - n0, backend.wheel_radius_m)
+                     getattr(backend, "name", "backend"), getattr(backend, "n_sims", 0) - n0, backend.wheel_radius_m,
+                     runner_up)
 
 
 def _clean(params: dict) -> dict:
