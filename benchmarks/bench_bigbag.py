@@ -81,7 +81,7 @@ def _bytes_idx(offs: npt.NDArray[np.int64], width: int) -> npt.NDArray[np.intp]:
     return (offs[:, None] + np.arange(width)[None, :]).astype(np.intp)
 
 
-def _template(channel_of: dict[str, int]) -> _Template:
+def _template(channel_of: dict[str, int], seed: int = 0) -> _Template:
     """One BLOCK_NS block: 3 x 100 IMU messages and 5 odometry messages, in receive order."""
     n_i = int(round(BLOCK_NS / 1e9 * FS_HZ))
     n_o = int(round(BLOCK_NS / 1e9 * ODOM_HZ))
@@ -113,7 +113,7 @@ def _template(channel_of: dict[str, int]) -> _Template:
     acc_off = data[imu_rows] + 4 + ((12 + fid_len + 7) // 8) * 8 + 25 * 8  # serialize_imu layout
     # acceleration pool: POOL_S s of the synthetic signal per position, in template message order
     n_pool = int(POOL_S * 1e9 // BLOCK_NS)
-    sig = [tb.synth_signal(POOL_S, FS_HZ, seed=k)[1].reshape(n_pool, n_i, 3) for k in range(len(POSITIONS))]
+    sig = [tb.synth_signal(POOL_S, FS_HZ, seed=seed * len(POSITIONS) + k)[1].reshape(n_pool, n_i, 3) for k in range(len(POSITIONS))]
     order_in_pos = np.zeros(len(imu_rows), np.int64)
     seen = [0] * len(POSITIONS)
     for j, k in enumerate(imu_topic):
@@ -129,8 +129,9 @@ def _template(channel_of: dict[str, int]) -> _Template:
         offsets=offs_a, n_imu=len(imu_rows))
 
 
-def write_big_bag(path: Path, target_bytes: int, level: int = 1) -> dict[str, Any]:
-    """Write a bag of >= ``target_bytes`` (the .mcap file) at ``path``; returns counts and timings."""
+def write_big_bag(path: Path, target_bytes: int = 0, level: int = 1, log_s: float = 0.0, seed: int = 0) -> dict[str, Any]:
+    """Write a bag of >= ``target_bytes`` (the .mcap file) or of ``log_s`` seconds of log at ``path``;
+    ``seed`` varies the acceleration pool. Returns counts and timings."""
     import zstandard
     from mcap.records import ChunkIndex
 
@@ -142,7 +143,7 @@ def write_big_bag(path: Path, target_bytes: int, level: int = 1) -> dict[str, An
         bw.add_topic(f"/imu/{pos}", IMU_MSGTYPE, tb.QOS_SENSOR)
     bw.add_topic("/train/odom", ODOMETRY_MSGTYPE, tb.QOS_SENSOR)
     channel_of = {name: t.channel_id for name, t in bw._topics.items()}  # noqa: SLF001 - bench of the writer
-    tp = _template(channel_of)
+    tp = _template(channel_of, seed)
     f = bw._file  # noqa: SLF001 - the open McapFileWriter; chunks appended as add_chunk_record lays them out
     compress = zstandard.ZstdCompressor(level=level).compress
     cids = sorted(set(tp.channels.tolist()))
@@ -154,7 +155,8 @@ def write_big_bag(path: Path, target_bytes: int, level: int = 1) -> dict[str, An
         [sel[channel_of[f"/imu/{p}"]] for p in POSITIONS])))
     raw = tp.raw.copy()
     n_blocks = 0
-    while f.offset < target_bytes:
+    n_want = int(round(log_s * 1e9 / BLOCK_NS)) if log_s > 0 else None
+    while (f.offset < target_bytes) if n_want is None else (n_blocks < n_want):
         base = T0_NS + n_blocks * BLOCK_NS
         log = (tp.log_rel + base).astype("<u8")
         lb = log.view(np.uint8).reshape(-1, 8)

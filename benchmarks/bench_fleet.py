@@ -1,16 +1,29 @@
-"""Fleet analysis speed-up on Dask: serial vs a 2-worker LocalCluster (processes, one thread each,
-127.0.0.1, no dashboard) on the same set of bags (3 IMUs x 200 Hz, project recorder writer).
+"""Fleet analysis speed-up on Dask: serial vs a 2-worker LocalCluster (``fleet.local_cluster``:
+processes, one thread each, 127.0.0.1, no dashboard) on the same set of bags.
 
-Figures:
-- speed-up = serial time / parallel time for the whole batch (tables + summary.json per bag,
-  no figures), cluster already started; goal >= 1.7x with 2 workers;
-- the same including the cluster start-up (what a one-off command line run pays);
-- results identical to the serial run (windows, blocks, core summary).
+Workload (generated once, cached in ``$TMPDIR/bench_fleet_cache/``): recorder-layout bags written
+with the project's ``BagWriter`` by ``bench_bigbag.write_big_bag`` (3 IMUs x 200 Hz + odometry,
+zstd chunks every 0.5 s), of mixed lengths as a fleet day has them: quick 8 bags of 10-30 min
+(2.7 h of log), full 16 bags of 10-30 min (5.3 h).
 
-The machine has 2 cores shared with other work, so the figure depends on the load at run time
-(the script prints the 1-minute load average next to it).
+What is timed, honestly:
+- serial: ``run_bags(workers=1)`` in this process (imports and filter designs warmed by one bag
+  first), each bag analysed and its tables + summary.json written (no figures), as the CLI does;
+- parallel: ``run_bags(workers=2, scheduler=...)`` on a cluster that is already started and whose
+  workers were warmed the same way; the same work, and the outputs are written by the workers
+  (only the BagResult is shipped back, for the fleet summary). Time from submit to the last result.
+- the same including the LocalCluster start-up (what a one-off command line run pays: the figure
+  with "including" in its name);
+- CPU-seconds: this process during the serial run, each worker process during the parallel run
+  (psutil); "projected" = serial CPU / the busiest worker's CPU, i.e. the speed-up on an idle
+  2-core machine if the only losses were per-worker overheads and imbalance (not scheduler latency);
+- results identical to the serial run (windows, blocks, events, core summary, spectra).
 
-Usage: python benchmarks/bench_fleet.py [--quick]
+The machine has 2 cores shared with other work, so the wall figure depends on the load at run
+time: the rows carry the 1-minute load average before and after.
+
+Usage: python benchmarks/bench_fleet.py [--quick] [--ab]
+  --ab also times the previous cluster setup (plain LocalCluster, input order) in the same run.
 """
 
 from __future__ import annotations
@@ -18,24 +31,39 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
+import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
-from comfort_nodes.analysis import testbags as tb
-from comfort_nodes.analysis.fleet import run_bags
-from comfort_nodes.analysis.mapping import Mapping
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_bigbag import write_big_bag  # noqa: E402
+
+from comfort_nodes.analysis.fleet import local_cluster, run_bags  # noqa: E402
+from comfort_nodes.analysis.mapping import Mapping  # noqa: E402
 
 GOAL = 1.7
+MINUTES_QUICK = (30, 10, 25, 15, 30, 20, 10, 20)  # 160 min
+MINUTES_FULL = MINUTES_QUICK + (20, 30, 15, 25, 10, 30, 20, 15)  # 325 min
 
 
-def _writer() -> str:
-    try:
-        import comfort_nodes.io.mcap_writer  # noqa: F401
-
-        return "project"
-    except ImportError:
-        return "mcap"
+def fleet_bags(minutes: tuple[int, ...], cache: Path | None = None) -> list[Path]:
+    """The benchmark's bags (``runNN_<min>min``), written once into the cache folder."""
+    cache = cache or Path(tempfile.gettempdir()) / "bench_fleet_cache" / "v1"
+    cache.mkdir(parents=True, exist_ok=True)
+    bags = []
+    for i, m in enumerate(minutes):
+        p = cache / f"run{i:02d}_{m}min"
+        if not (p / "metadata.yaml").exists():
+            tmp = cache / f".tmp_{p.name}_{os.getpid()}"
+            shutil.rmtree(tmp, ignore_errors=True)
+            write_big_bag(tmp, log_s=60.0 * m, seed=i)
+            shutil.rmtree(p, ignore_errors=True)
+            tmp.rename(p)
+        bags.append(p)
+    return bags
 
 
 def _warm(bag: str) -> int:
@@ -44,44 +72,99 @@ def _warm(bag: str) -> int:
     return len(analyze_bag(bag).windows)
 
 
-def run(quick: bool) -> list[dict]:
-    n_bags, dur = (4, 300.0) if quick else (8, 900.0)
+def _cpu() -> float:
+    import psutil
+
+    t = psutil.Process().cpu_times()
+    return t.user + t.system
+
+
+def _plain_cluster(workers: int) -> Any:
+    from distributed import LocalCluster
+
+    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                        dashboard_address=None, worker_dashboard_address=None, silence_logs=50)
+
+
+def _parallel(bags: list[Path], m: Mapping, out: Path, make: Any, plain_order: bool = False) -> dict[str, Any]:
+    """Start a 2-worker cluster with ``make``, warm it, run the bags; times and worker CPU."""
+    from distributed import Client
+
+    t = time.perf_counter()
+    cluster = make(2)
+    t_start = time.perf_counter() - t
+    try:
+        addr = cluster.scheduler_address
+        with Client(addr) as c:
+            info = c.scheduler_info()["workers"]
+            assert len(info) == 2 and all(w["nthreads"] == 1 for w in info.values())
+            pids = c.run(os.getpid)
+            assert os.getpid() not in pids.values()  # worker processes, not threads of this one
+            c.run(_warm, str(bags[0]))
+            cpu0 = c.run(_cpu)
+            t = time.perf_counter()
+            if plain_order:  # the previous run_bags: input order, no priorities
+                from comfort_nodes.analysis import fleet
+
+                saved = fleet.submit_order
+                fleet.submit_order = lambda b: list(range(len(b)))
+                try:
+                    res = run_bags(bags, m, out, workers=2, scheduler=addr, figures=False)
+                finally:
+                    fleet.submit_order = saved
+            else:
+                res = run_bags(bags, m, out, workers=2, scheduler=addr, figures=False)
+            t_par = time.perf_counter() - t
+            cpu1 = c.run(_cpu)
+    finally:
+        cluster.close()
+    wcpu = [cpu1[k] - cpu0[k] for k in cpu0]
+    return {"t": t_par, "t_start": t_start, "res": res, "worker_cpu": wcpu}
+
+
+def _same(a: list, b: list) -> bool:
+    return all(x.windows == y.windows and x.blocks == y.blocks and x.events == y.events
+               and x.core_summary == y.core_summary and x.spectra == y.spectra for x, y in zip(a, b, strict=True))
+
+
+def run(quick: bool, ab: bool = False) -> list[dict]:
+    minutes = MINUTES_QUICK if quick else MINUTES_FULL
+    bags = fleet_bags(minutes)
     work = Path(tempfile.mkdtemp(prefix="bench_fleet_"))
     rows: list[dict] = []
+    tag = f"{len(bags)} bags x 10-30 min, {sum(minutes) / 60:.1f} h"
     try:
-        bags = [tb.standard_bag(work / "bags" / f"run{i}", duration_s=dur, writer=_writer(), seed=i) for i in range(n_bags)]
         m = Mapping()
-        run_bags(bags[:1], m, None, workers=1)  # warm imports
-        t = time.perf_counter()
+        run_bags(bags[:1], m, None, workers=1)  # warm imports and filter designs
+        load0 = os.getloadavg()[0]
+        c0, t = _cpu(), time.perf_counter()
         serial = run_bags(bags, m, work / "serial", workers=1, figures=False)
-        t_serial = time.perf_counter() - t
-
-        from distributed import Client, LocalCluster
-
-        t = time.perf_counter()
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, worker_dashboard_address=None, silence_logs=50)
-        t_start = time.perf_counter() - t
-        try:
-            addr = cluster.scheduler_address
-            with Client(addr) as c:  # warm every worker as the serial run was warmed (imports, filter designs)
-                c.run(_warm, str(bags[0]))
-            t = time.perf_counter()
-            par = run_bags(bags, m, work / "par", workers=2, scheduler=addr, figures=False)
-            t_par = time.perf_counter() - t
-        finally:
-            cluster.close()
-        same = all(a.windows == b.windows and a.blocks == b.blocks and a.core_summary == b.core_summary
-                   for a, b in zip(serial, par, strict=True))
-        load = os.getloadavg()[0]
-        sp = t_serial / t_par
-        rows.append({"figure": f"speed-up, 2 Dask workers vs serial ({n_bags} bags x {dur / 60:.0f} min; load {load:.1f})",
-                     "goal": f">= {GOAL}x", "value": sp, "unit": "x", "baseline": t_serial, "ratio": sp, "pass": sp >= GOAL})
-        sp2 = t_serial / (t_par + t_start)
-        rows.append({"figure": f"speed-up including LocalCluster start-up ({t_start:.1f} s)", "goal": "info",
-                     "value": sp2, "unit": "x", "baseline": t_serial, "ratio": sp2, "pass": True})
+        t_serial, cpu_serial = time.perf_counter() - t, _cpu() - c0
+        par = _parallel(bags, m, work / "par", local_cluster)
+        load1 = os.getloadavg()[0]
+        load = f"load {load0:.1f}-{load1:.1f}"
+        sp = t_serial / par["t"]
+        rows.append({"figure": f"speed-up, 2 Dask workers vs serial ({tag}; {load})",
+                     "goal": f">= {GOAL}x", "value": sp, "unit": "x", "baseline": t_serial, "ratio": sp,
+                     "pass": sp >= GOAL, "load": [load0, load1], "t_parallel_s": par["t"]})
+        sp2 = t_serial / (par["t"] + par["t_start"])
+        rows.append({"figure": f"speed-up including LocalCluster start-up ({par['t_start']:.1f} s)", "goal": "info",
+                     "value": sp2, "unit": "x", "baseline": t_serial, "ratio": sp2, "pass": None})
+        proj = cpu_serial / max(par["worker_cpu"])
+        rows.append({"figure": "projected idle speed-up: serial CPU / busiest worker CPU", "goal": "info",
+                     "value": proj, "unit": "x", "baseline": cpu_serial, "ratio": sum(par["worker_cpu"]) / cpu_serial,
+                     "pass": None, "worker_cpu_s": par["worker_cpu"]})
+        same = _same(serial, par["res"])
         rows.append({"figure": "parallel results identical to serial", "goal": "identical", "value": float(same),
                      "unit": "bool", "baseline": None, "ratio": None, "pass": same})
+        if ab:
+            shutil.rmtree(work / "par", ignore_errors=True)
+            old = _parallel(bags, m, work / "par_plain", _plain_cluster, plain_order=True)
+            load2 = os.getloadavg()[0]
+            rows.append({"figure": f"A/B: previous setup (plain LocalCluster, input order; load {load2:.1f})",
+                         "goal": "info", "value": t_serial / old["t"], "unit": "x", "baseline": t_serial,
+                         "ratio": cpu_serial / max(old["worker_cpu"]), "pass": None,
+                         "worker_cpu_s": old["worker_cpu"], "t_parallel_s": old["t"]})
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return rows
@@ -89,10 +172,13 @@ def run(quick: bool) -> list[dict]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="4 bags of 5 minutes instead of 8 of 15")
+    ap.add_argument("--quick", action="store_true", help="8 bags (2.7 h of log) instead of 16 (5.3 h)")
+    ap.add_argument("--ab", action="store_true", help="also time the previous cluster setup in the same run")
     args = ap.parse_args()
-    for r in run(args.quick):
-        print(f"{r['figure']}: {r['value']:.3g} {r['unit']} (goal {r['goal']})  {'PASS' if r['pass'] else 'FAIL'}")
+    for r in run(args.quick, args.ab):
+        extra = {k: r[k] for k in ("baseline", "ratio", "worker_cpu_s", "t_parallel_s") if r.get(k) is not None}
+        print(f"{r['figure']}: {r['value']:.3g} {r['unit']} (goal {r['goal']})  "
+              f"{'PASS' if r['pass'] else ('FAIL' if r['pass'] is False else '')}  {extra}")
 
 
 if __name__ == "__main__":

@@ -4,7 +4,20 @@
 thread each, scheduler and workers bound to 127.0.0.1, no dashboard: no traffic leaves the
 loopback); ``--scheduler ADDRESS`` sends the same tasks to an existing cluster. Each task is
 :func:`comfort_nodes.analysis.offline.analyze_bag` on one bag, which writes that bag's outputs
-itself; a bag's result does not depend on where it ran, so a parallel run equals a serial one.
+itself (in the worker; only the :class:`BagResult` comes back, for the fleet summary); a bag's
+result does not depend on where it ran, so a parallel run equals a serial one.
+
+Overheads removed for the embedded cluster (measured in ``benchmarks/bench_fleet.py``, see
+docs/notes/offline.md "Fleet and memory"):
+
+* bags are submitted largest file first (longest-processing-time-first), so a long bag does not
+  start last and leave one worker idle at the end; results still come back in input order;
+* the worker's statistical profiler (a thread sampling every task thread's stack every 10 ms, for
+  the dashboard we do not start) is off: ``distributed.worker.profile.enabled: False``;
+* the nanny's ``MALLOC_TRIM_THRESHOLD_=65536`` is not set in the workers: an explicit trim threshold
+  switches glibc's dynamic mmap threshold off, so every numpy array above 128 kB would be a fresh
+  mmap (page faults, zeroing) instead of reused heap memory as in the serial process. The one-thread
+  BLAS/OpenMP variables the nanny sets are kept.
 
 Fleet summary (``fleet_summary.json`` and ``fleet_*.csv`` beside the per-bag folders):
 
@@ -44,7 +57,8 @@ def run_bags(bags: Sequence[Path], mapping: Mapping, out: Path | None, workers: 
     """Analyse ``bags`` serially (workers <= 1 and no scheduler) or on Dask; results in input order.
 
     ``progress(bag)`` (serial runs only) returns a tqdm-like per-bag sample counter."""
-    dsts = [str(bag_out_dir(out, b, list(bags))) if out is not None else None for b in bags]
+    all_bags = list(bags)
+    dsts = [str(bag_out_dir(out, b, all_bags)) if out is not None else None for b in bags]
     if workers <= 1 and scheduler is None:
         results = []
         for b, d in zip(bags, dsts, strict=True):
@@ -56,19 +70,19 @@ def run_bags(bags: Sequence[Path], mapping: Mapping, out: Path | None, workers: 
             if on_done:
                 on_done(r)
         return results
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, as_completed
 
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, worker_dashboard_address=None, silence_logs=50)
+        cluster = local_cluster(workers)
         client = Client(cluster)
     else:
         client = Client(scheduler)
     try:
-        futs = [client.submit(_task, str(b), mapping, d, figures, pure=False, key=f"bag-{i}-{Path(b).name}")
-                for i, (b, d) in enumerate(zip(bags, dsts, strict=True))]
-        index = {f.key: i for i, f in enumerate(futs)}
+        order = submit_order(bags)
+        futs = [client.submit(_task, str(bags[i]), mapping, dsts[i], figures, pure=False, priority=len(bags) - rank,
+                              key=f"bag-{i}-{Path(bags[i]).name}") for rank, i in enumerate(order)]
+        index = {f.key: i for i, f in zip(order, futs, strict=True)}
         results: list[BagResult | None] = [None] * len(futs)
         for fut in as_completed(futs):
             r = fut.result()
@@ -80,6 +94,43 @@ def run_bags(bags: Sequence[Path], mapping: Mapping, out: Path | None, workers: 
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _size(path: Path) -> int:
+    """Bytes of a bag (a file, or the files of a bag directory); 0 if unreadable."""
+    try:
+        p = Path(path)
+        if p.is_dir():
+            return sum(f.stat().st_size for f in p.iterdir() if f.is_file())
+        return p.stat().st_size
+    except OSError:
+        return 0
+
+
+def submit_order(bags: Sequence[Path]) -> list[int]:
+    """Indices of ``bags``, largest first (ties in input order): longest-processing-time-first keeps
+    the last worker from running one long bag alone at the end (time ~ bag size)."""
+    sizes = [_size(b) for b in bags]
+    return sorted(range(len(bags)), key=lambda i: (-sizes[i], i))
+
+
+def worker_config() -> dict[str, Any]:
+    """dask config for the embedded cluster's workers (see module docstring)."""
+    import dask
+
+    env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
+    env.pop("MALLOC_TRIM_THRESHOLD_", None)
+    return {"distributed.worker.profile.enabled": False, "distributed.nanny.pre-spawn-environ": env}
+
+
+def local_cluster(workers: int) -> Any:
+    """The embedded LocalCluster: ``workers`` processes with one thread each, 127.0.0.1, no dashboard."""
+    import dask
+    from distributed import LocalCluster
+
+    with dask.config.set(worker_config()):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                            dashboard_address=None, worker_dashboard_address=None, silence_logs=50)
 
 
 def _vehicle(res: BagResult) -> str:
