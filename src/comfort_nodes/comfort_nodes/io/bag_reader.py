@@ -28,7 +28,7 @@ import sqlite3
 import struct
 import zlib
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO
 
@@ -43,6 +43,7 @@ from comfort_nodes.io.imu_cdr import (
     OdometryArrays,
     byte_view,
     decode_imu_buffer,
+    gather_rows,
     decode_odometry_buffer,
 )
 
@@ -149,6 +150,9 @@ class _Chunk:
     buf: npt.NDArray[np.uint8]
     records: dict[int, tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]]
     # channel id -> (log_time_ns, publish_time_ns, data_offset, data_length)
+    heads: dict[int, npt.NDArray[np.void]] = field(default_factory=dict)
+    # channel id -> the first 16 data bytes of each message (V16, same order as records), when the
+    # parser read them together with the record headers (see imu_cdr.decode_imu_buffer(heads=...))
 
 
 def _str(b: bytes | memoryview, p: int) -> tuple[str, int]:
@@ -544,11 +548,18 @@ class _McapFile:
             o = np.argsort(offs, kind="stable")
             offs, icid = offs[o], icid[o]
         valid_idx = False
+        hrows = None  # record header (31 bytes) + first 16 data bytes of every indexed message, one gather
         if offs.size and offs[0] >= 0 and offs[-1] + 31 <= n:
-            lens = u64[offs + 1].astype(np.int64)
+            if offs[-1] + _HEAD_ROW <= n:
+                hrows = gather_rows(buf, offs, _HEAD_ROW)
+                lens = _col(hrows, 1, "<u8").astype(np.int64)
+                ops, rcid = _col(hrows, 0, "u1"), _col(hrows, 9, "<u2")
+            else:
+                lens = u64[offs + 1].astype(np.int64)
+                ops, rcid = buf[offs], u16[offs + 9]
             ends = offs + 9 + lens
-            valid_idx = bool(np.all(buf[offs] == _OP_MESSAGE) and np.all(lens >= 22) and np.all(ends <= n)
-                             and np.all(ends[:-1] <= offs[1:]) and np.array_equal(u16[offs + 9], icid))
+            valid_idx = bool(np.all(ops == _OP_MESSAGE) and np.all(lens >= 22) and np.all(ends <= n)
+                             and np.all(ends[:-1] <= offs[1:]) and np.array_equal(rcid, icid))
         if not valid_idx:
             offs = np.empty(0, np.int64)
             ends = np.empty(0, np.int64)
@@ -590,17 +601,37 @@ class _McapFile:
             offs = np.sort(np.concatenate([offs, np.array(extra, np.int64)]))
         if not offs.size:
             return
+        heads = None
         if extra:
             lens = u64[offs + 1].astype(np.int64)
             cids = u16[offs + 9].astype(np.int64)
+            logt = u64[offs + 15].astype(np.int64)
+            pubt = u64[offs + 23].astype(np.int64)
         else:  # the validated index alone: lengths and channel ids were read (and checked) above
             cids = icid
-        logt = u64[offs + 15].astype(np.int64)
-        pubt = u64[offs + 23].astype(np.int64)
+            if hrows is not None:
+                logt = _col(hrows, 15, "<u8").astype(np.int64)
+                pubt = _col(hrows, 23, "<u8").astype(np.int64)
+                heads = _col(hrows, 31, "V16")
+            else:
+                logt = u64[offs + 15].astype(np.int64)
+                pubt = u64[offs + 23].astype(np.int64)
         records = {}
+        head_of: dict[int, npt.NDArray[np.void]] = {}
         c0 = int(cids[0])
-        groups = [(c0, slice(None))] if bool((cids == c0).all()) else [
-            (c, np.flatnonzero(cids == c)) for c in np.unique(cids).tolist()]
+        if bool((cids == c0).all()):
+            groups: list[tuple[int, slice]] = [(c0, slice(None))]
+            if heads is not None:
+                heads = heads.copy()  # contiguous
+        else:
+            # group by channel with one stable sort (file order kept inside a channel), then slices
+            perm = np.argsort(cids.astype(np.uint16), kind="stable")
+            cs = cids[perm]
+            offs, lens, logt, pubt = offs[perm], lens[perm], logt[perm], pubt[perm]
+            if heads is not None:
+                heads = heads[perm]
+            cut = [0, *(np.flatnonzero(cs[1:] != cs[:-1]) + 1).tolist(), int(cs.shape[0])]
+            groups = [(int(cs[a]), slice(a, b)) for a, b in zip(cut[:-1], cut[1:], strict=True)]
         for cid, sel in groups:
             lt = logt[sel]
             cnt = int(lt.shape[0])
@@ -611,12 +642,24 @@ class _McapFile:
                                 pos, start_ns=int(lt[0]))
                 continue
             o_sel, p_sel, l_sel = offs[sel], pubt[sel], lens[sel]
+            h_sel = heads[sel] if heads is not None else None
             if cnt > 1 and not bool(np.all(lt[1:] >= lt[:-1])):
                 o = np.argsort(lt, kind="stable")
                 lt, o_sel, p_sel, l_sel = lt[o], o_sel[o], p_sel[o], l_sel[o]
+                h_sel = h_sel[o] if h_sel is not None else None
             records[cid] = (lt, p_sel, o_sel + 31, l_sel - 22)
+            if h_sel is not None:
+                head_of[cid] = h_sel
             self.channels[cid].count += cnt
-        yield _Chunk(buf, records)
+        yield _Chunk(buf, records, head_of)
+
+
+_HEAD_ROW = 31 + 16  # message record header (opcode, length, channel, sequence, log/publish time) + 16 data bytes
+
+
+def _col(rows: npt.NDArray[np.void], byte_offset: int, dtype: str) -> npt.NDArray[Any]:
+    """Column ``dtype`` at ``byte_offset`` of every row of a contiguous array of fixed-size rows (a view)."""
+    return np.ndarray(rows.shape, dtype=dtype, buffer=rows, offset=byte_offset, strides=rows.strides)
 
 
 GROUP_BYTES = 4 << 20  # parse several small decompressed chunks at once (= MERGE_BYTES: one group is one decode batch, no second copy)
@@ -636,7 +679,9 @@ def _merge(chunks: list[_Chunk]) -> _Chunk | None:
         for cid, (lt, pt, do, dl) in c.records.items():
             records.setdefault(cid, []).append((lt, pt, do + b0, dl))
     merged = {cid: tuple(np.concatenate([p[k] for p in parts]) for k in range(4)) for cid, parts in records.items()}
-    return _Chunk(buf, merged)  # type: ignore[arg-type]
+    heads = {cid: np.concatenate([c.heads[cid] for c in chunks if cid in c.records]) for cid in merged
+             if all(cid in c.heads for c in chunks if cid in c.records)}
+    return _Chunk(buf, merged, heads)  # type: ignore[arg-type]
 
 
 class BagSource:
@@ -785,7 +830,7 @@ class BagSource:
                                              start_ns=int(lt[0])))
                 continue
             if ch.msgtype == IMU_MSGTYPE:
-                imu = decode_imu_buffer(item.buf, do, dl)
+                imu = decode_imu_buffer(item.buf, do, dl, heads=item.heads.get(cid))
                 if imu.bad_index.size:
                     yield ReadBreak(m._issue("undecodable message", f"{imu.bad_index.size} malformed sensor_msgs/Imu message(s) skipped",
                                              topics=(ch.topic,), start_ns=int(lt[imu.bad_index[0]])))
