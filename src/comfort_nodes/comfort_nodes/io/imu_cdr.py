@@ -314,9 +314,9 @@ def decode_odometry_buffer(
             base = off[idx[dst]]
             order = ">" if k & 1 else "<"
             d0 = int(k >> 1)
-            st = u8[base[:, None] + (4 + np.arange(8))].copy()
-            t[dst] = st[:, :4].view(order + "i4")[:, 0].astype(np.int64) * 1_000_000_000 + \
-                st[:, 4:].view(order + "u4")[:, 0].astype(np.int64)
-            pos[dst] = u8[base[:, None] + (d0 + np.arange(8))].copy().view(order + "f8")[:, 0]
-            spd[dst] = u8[base[:, None] + (d0 + twist_rel + np.arange(8))].copy().view(order + "f8")[:, 0]
+            st = gather_rows(u8, base + 4, 8)  # one row gather per field (see gather_rows)
+            t[dst] = _field_view(st, 0, order + "i4").astype(np.int64) * 1_000_000_000 + \
+                _field_view(st, 4, order + "u4").astype(np.int64)
+            pos[dst] = gather_rows(u8, base + d0, 8).view(order + "f8")
+            spd[dst] = gather_rows(u8, base + (d0 + twist_rel), 8).view(order + "f8")
     return OdometryArrays(t_ns=t, chainage_m=pos, speed_mps=spd, bad_index=np.flatnonzero(~ok).astype(np.int64))
