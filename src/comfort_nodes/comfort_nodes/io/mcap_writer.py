@@ -124,7 +124,10 @@ class McapFileWriter:
         self._data_crc = 0  # MCAP data section CRC: every byte from the magic up to DataEnd
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
-        self.chunk_indexes: list[ChunkIndex] = []
+        #: ChunkIndex records of the committed chunks, serialized as they go into the summary (~150 bytes a
+        #: chunk instead of ~2.6 KiB as Python objects: a 24 h file of 40 000 chunks holds 6 MiB, not 100)
+        self._chunk_index_records = bytearray()
+        self.chunk_count = 0
         self.metadata_indexes: list[MetadataIndex] = []
         self.channel_counts: dict[int, int] = {}
         self.message_count = 0
@@ -241,7 +244,7 @@ class McapFileWriter:
         indexes = builder.end()
         self._append(chunk + indexes)
         # committed: on disk
-        self.chunk_indexes.append(ChunkIndex(
+        self.add_chunk_index(ChunkIndex(
             message_start_time=self.pending_start, message_end_time=self.pending_end,
             chunk_start_offset=chunk_start, chunk_length=len(chunk),
             message_index_offsets=offsets, message_index_length=len(indexes),
@@ -256,6 +259,11 @@ class McapFileWriter:
         for cid, n in self._pending_counts.items():
             self.channel_counts[cid] = self.channel_counts.get(cid, 0) + n
         self._reset_chunk()
+
+    def add_chunk_index(self, index: ChunkIndex) -> None:
+        """Keep the ChunkIndex of a chunk that is on disk, for the summary (serialized at once)."""
+        self._chunk_index_records += _record(index)
+        self.chunk_count += 1
 
     def add_chunk_record(
         self, record: bytes, *, start: int, end: int, compression: str, compressed_size: int,
@@ -275,7 +283,7 @@ class McapFileWriter:
             MessageIndex(channel_id=cid, records=list(records)).write(builder)
         indexes = builder.end()
         self._append(record + indexes)
-        self.chunk_indexes.append(ChunkIndex(
+        self.add_chunk_index(ChunkIndex(
             message_start_time=start, message_end_time=end, chunk_start_offset=chunk_start,
             chunk_length=len(record), message_index_offsets=offsets, message_index_length=len(indexes),
             compression=compression, compressed_size=compressed_size, uncompressed_size=uncompressed_size,
@@ -315,13 +323,16 @@ class McapFileWriter:
         stats = Statistics(
             message_count=self.message_count, schema_count=len(self.schemas),
             channel_count=len(self.channels), attachment_count=0, metadata_count=len(metadata_indexes),
-            chunk_count=len(self.chunk_indexes), message_start_time=self.message_start_time,
+            chunk_count=self.chunk_count, message_start_time=self.message_start_time,
             message_end_time=self.message_end_time, channel_message_counts=dict(self.channel_counts),
         )
         group(Opcode.SCHEMA, list(self.schemas.values()))
         group(Opcode.CHANNEL, list(self.channels.values()))
         group(Opcode.STATISTICS, [stats])
-        group(Opcode.CHUNK_INDEX, self.chunk_indexes)
+        if self._chunk_index_records:
+            groups.append(SummaryOffset(group_opcode=Opcode.CHUNK_INDEX, group_start=summary_start + builder.count,
+                                        group_length=len(self._chunk_index_records)))
+            builder.write(self._chunk_index_records)
         group(Opcode.METADATA_INDEX, metadata_indexes)
         offsets_start = summary_start + builder.count
         for offset in groups:
@@ -346,8 +357,8 @@ class McapFileWriter:
         self._fd = None
         # The chunk index is on disk now (summary section). A finished file keeps only its statistics
         # (BagWriter keeps finished files for metadata.yaml), so a split bag's memory stays bounded by
-        # one file's index (~3.8 MiB per hour of log time at the 0.5 s flush interval).
-        self.chunk_indexes = []
+        # one file's index (~1 MiB per hour of log time at the 0.5 s flush interval).
+        self._chunk_index_records = bytearray()
         self.metadata_indexes = []
 
     def finish_after_error(self, metadata: Sequence[tuple[str, dict[str, str]]] = ()) -> bool:
