@@ -186,7 +186,7 @@ def write_big_bag(path: Path, target_bytes: int = 0, level: int = 1, log_s: floa
             parts.append(rec)
         indexes = b"".join(parts)
         f._append(chunk + indexes)  # noqa: SLF001
-        f.chunk_indexes.append(ChunkIndex(
+        f.add_chunk_index(ChunkIndex(
             message_start_time=start, message_end_time=end, chunk_start_offset=chunk_start,
             chunk_length=len(chunk), message_index_offsets=offsets, message_index_length=len(indexes),
             compression="zstd", compressed_size=len(comp), uncompressed_size=len(rb)))
