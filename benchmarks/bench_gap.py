@@ -14,6 +14,9 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
+
+import numpy as np
 
 from comfort_nodes.diagnosis.benchmark import confusion_text, run_benchmark
 
@@ -35,11 +38,14 @@ def run(quick: bool, k: int | None = None, seed: int = 0, verbose: bool = False)
         print(confusion_text(s))
         print("median parameter error: " + ", ".join(f"{a} {100 * b:.0f} %" for a, b in s["param_error_median"].items()))
     base = s["top1_signature_only"]
-    return [
+    blind = [
         {"figure": f"gap top-1 identification (K={k})", "goal": ">= 0.90", "value": s["top1"], "unit": "fraction",
          "baseline": base, "ratio": s["top1"] / base if base else None, "pass": s["top1"] >= 0.90},
         {"figure": f"gap top-2 identification (K={k})", "goal": ">= 0.97", "value": s["top2"], "unit": "fraction",
          "baseline": None, "ratio": None, "pass": s["top2"] >= 0.97},
+        {"figure": f"gap top-2 identification, cases with separable effects ({s['k_separable']} of {k})",
+         "goal": "report", "value": s["top2_separable"], "unit": "fraction", "baseline": None, "ratio": None,
+         "pass": True},
         {"figure": "gap held-out shrink, share of effect-attributable gap closed", "goal": ">= 0.70",
          "value": s["held_out_attributable_mean"], "unit": "fraction", "baseline": s["held_out_reduction_mean"],
          "ratio": None, "pass": s["held_out_attributable_mean"] >= 0.70},
@@ -47,6 +53,20 @@ def run(quick: bool, k: int | None = None, seed: int = 0, verbose: bool = False)
          "baseline": None, "ratio": None, "pass": True},
         {"figure": "gap benchmark wall time", "goal": "report", "value": wall, "unit": "s", "baseline": None,
          "ratio": None, "pass": True},
+    ]
+    # the same diagnosis on recordings of an independent model (benchmarks/independent_model.py)
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    import gap_independent as gi
+
+    ind_cases = ("long_wavelength+wheel_polygon",) if quick else gi.CASES
+    ind = gi.run(ind_cases, seed, verbose=verbose)
+    ind_top2 = float(np.mean([r.top2 for r in ind]))
+    ind_named = float(np.mean([set(r.identified) == set(r.hidden) for r in ind]))
+    return blind + [
+        {"figure": f"gap independent-model top-2 identification ({len(ind)} cases)", "goal": ">= 0.97",
+         "value": ind_top2, "unit": "fraction", "baseline": None, "ratio": None, "pass": ind_top2 >= 0.97},
+        {"figure": f"gap independent-model effects named exactly ({len(ind)} cases)", "goal": "report",
+         "value": ind_named, "unit": "fraction", "baseline": None, "ratio": None, "pass": True},
     ]
 
 

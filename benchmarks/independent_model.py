@@ -35,6 +35,8 @@ same diagnosis can be run with this model as the user's simulator.
 from __future__ import annotations
 
 import copy
+import hashlib
+import json
 from dataclasses import dataclass, field, fields
 from functools import lru_cache
 
@@ -322,6 +324,7 @@ class IndependentBackend:
         self.noise_seed = noise_seed
         self.wheel_radius_m = scenario.car.wheel_radius_m
         self.n_sims = 0
+        self._cache: dict[str, Recording] = {}
 
     def supports(self, key: str) -> bool:
         return key in self.EDITS
@@ -354,8 +357,16 @@ class IndependentBackend:
         return scn
 
     def simulate(self, edits, t_s: np.ndarray, speed_mps: np.ndarray, x0_m: float) -> Recording:  # noqa: ANN001
-        self.n_sims += 1
-        return simulate(self.scenario_with(dict(edits)), t_s, speed_mps, x0_m, self.noise_seed, "simulated")
+        key = hashlib.sha1(json.dumps({k: dict(v) for k, v in edits.items()}, sort_keys=True, default=float).encode()
+                           + np.asarray(speed_mps, float).tobytes() + np.asarray(t_s, float)[:2].tobytes()
+                           + repr(float(x0_m)).encode()).hexdigest()
+        if key not in self._cache:
+            self.n_sims += 1
+            self._cache[key] = simulate(self.scenario_with(dict(edits)), t_s, speed_mps, x0_m, self.noise_seed,
+                                        "simulated")
+            if len(self._cache) > 24:
+                self._cache.pop(next(iter(self._cache)))
+        return self._cache[key]
 
 
 def perturbed(scn: BeamScenario, rng: np.random.Generator, spread: float = 0.15) -> BeamScenario:

@@ -27,10 +27,12 @@ from . import surrogate as sg
 from .backend import SurrogateBackend
 from .candidates import KEYS
 from .diagnose import Diagnosis, diagnose
+from .fit import Objective
 from .holdout import split_mask
 from .shrink import gap_measures
 
 EFFECTS = KEYS
+SEPARABLE = 0.10  # an effect that removes < 10 % of the distance left by the other one is buried in model-form noise
 
 
 @dataclass
@@ -60,6 +62,9 @@ class CaseResult:
     seconds: float
     n_sims: int
     signature_ranking: list[str] = field(default_factory=list)  # baseline ranker: signature scores alone
+    # two-effect cases: share of the remaining band-level distance that effect k, added with its true
+    # parameters to the user's model that already has the other effect, removes (oracle; model-form noise stays)
+    separability: dict = field(default_factory=dict)
     diagnosis: Diagnosis | None = field(default=None, repr=False)
 
 
@@ -168,9 +173,40 @@ def run_case(case: Case, seed: int, keep: bool = False) -> CaseResult:
         fit_red = best.fit_reduction
         held = best.held_out.get("mean_reduction_band_db", float("nan"))
         attributable = _attributable(case, d, best)
+    sep = separability(case, d) if len(hidden) == 2 else {}
     return CaseResult(case, rank, d.identified, top1, top2, perr, held, attributable, fit_red,
                       abs(d.alignment.offset_m - case.offset_m), time.perf_counter() - t0, d.n_sims,
-                      [c.key for c in sorted(d.candidates, key=lambda c: -c.signature_score)], d if keep else None)
+                      [c.key for c in sorted(d.candidates, key=lambda c: -c.signature_score)],
+                      diagnosis=d if keep else None, separability=sep)
+
+
+def _effect_off(oracle: sg.SurrogateScenario, key: str, user: sg.SurrogateScenario) -> None:
+    """Switch one hidden effect back to what the user's scenario has."""
+    e, u = oracle.effects, user.effects
+    attrs = {"long_wavelength": ("geometry_filter_m",), "flexible_modes": ("flexible", "f_bend_hz", "zeta_bend"),
+             "wheel_polygon": ("polygons",), "wheel_flat": ("flats",), "suspension": ("k2_scale", "c2_scale"),
+             "payload": ("payload_scale",), "conicity": ("conicity_scale",), "track_stiffness": ("kt_scale",),
+             "sensor_highpass": ("piezo_hz",), "sensor_noise": ("noise_mps2_rthz",),
+             "sensor_misalignment": ("misalign_rad",)}[key]
+    for a in attrs:
+        setattr(e, a, copy.deepcopy(getattr(u, a)))
+
+
+def separability(case: Case, d: Diagnosis) -> dict:
+    """Oracle check of a two-effect case: for each hidden effect k, (D_without_k - D_all) / D_without_k on
+    the fitting part, D being the band-level distance of the user's model given the true effects (all, or
+    all but k). A small share means effect k is buried in the model-form noise (no ranking can find it)."""
+    obj = Objective(d.measured, split_mask(d.measured))
+    full = case.user.copy()
+    full.effects = copy.deepcopy(case.truth.effects)
+    d_all = obj(SurrogateBackend(full).simulate({}, d.measured.t_s, d.measured.speed_mps, d.x0_m))
+    out = {}
+    for k in case.hidden:
+        o = full.copy()
+        _effect_off(o, k, case.user)
+        d_wo = obj(SurrogateBackend(o).simulate({}, d.measured.t_s, d.measured.speed_mps, d.x0_m))
+        out[k] = float((d_wo - d_all) / d_wo) if d_wo > 0 else 0.0
+    return out
 
 
 def _attributable(case: Case, d: Diagnosis, best) -> float:  # noqa: ANN001
@@ -235,11 +271,14 @@ def summarise(results: list[CaseResult]) -> dict:
         for key, e in r.param_error.items():
             perr.setdefault(key, []).append(e)
     sig1 = [bool(r.signature_ranking and r.signature_ranking[0] in r.case.hidden) for r in results]
+    separable = [r for r in results if all(v >= SEPARABLE for v in r.separability.values())]
     return {
         "k": len(results),
         "top1_signature_only": float(np.mean(sig1)) if results else 0.0,
         "top1": float(np.mean([r.top1 for r in results])) if results else 0.0,
         "top2": float(np.mean([r.top2 for r in results])) if results else 0.0,
+        "top2_separable": float(np.mean([r.top2 for r in separable])) if separable else float("nan"),
+        "k_separable": len(separable),
         "held_out_reduction_mean": float(np.mean(held)) if held else float("nan"),
         "held_out_attributable_mean": float(np.mean(attr)) if attr else float("nan"),
         "fit_reduction_mean": float(np.mean([r.fit_reduction for r in results if r.top1])) if held else float("nan"),
@@ -251,7 +290,8 @@ def summarise(results: list[CaseResult]) -> dict:
         "cases": [{"hidden": r.case.hidden, "ranking": r.ranking[:4], "identified": r.identified, "top1": r.top1,
                    "top2": r.top2, "held_out_reduction": r.held_out_reduction,
                    "held_out_attributable": r.held_out_attributable, "param_error": r.param_error,
-                   "speed_mps": r.case.speed_mps, "check_speed_mps": r.case.check_speed_mps}
+                   "speed_mps": r.case.speed_mps, "check_speed_mps": r.case.check_speed_mps,
+                   "separability": r.separability}
                   for r in results],
     }
 

@@ -352,11 +352,21 @@ class TrackStiffness(Candidate):
     def evidence(self, ctx: Context) -> Evidence:
         top = min(100.0, 0.45 * ctx.meas.fs_hz)
         peaks = [peak_in_band(ctx.f, ndimage.uniform_filter1d(ctx.ratio[p][:, 2], 9), 12.0, top) for p in ctx.bogies]
-        f_p, ex = max(peaks, key=lambda t: t[1])
+        j = int(np.argmax([t[1] for t in peaks]))
+        f_p, ex = peaks[j]
         lo = ctx.band_mean(0.5, 8.0, (2,), ctx.bogies)
         ev = Evidence(_sig((ex - 4.0) / 1.5) * _sig((3.0 - float(np.mean(np.abs(lo)))) / 1.0))
         (ev.for_ if ex > 4 else ev.against).append(
             f"broad vertical excess over the bogies {ex:+.1f} dB at {f_p:.1f} Hz (wheel-rail P2 region)")
+        if len(peaks) > 1 and np.isfinite(f_p):
+            # the track is under every wheelset: the other bogie must see the excess too (a wheel defect does not)
+            sm = ndimage.uniform_filter1d(ctx.ratio[ctx.bogies[1 - j]][:, 2], 9)
+            near = np.abs(ctx.f / f_p - 1) < 0.15
+            other = float(np.max(sm[near])) if np.any(near) else 0.0
+            both = _sig((other - 0.5 * ex) / 1.0)
+            ev.score *= 0.3 + 0.7 * both
+            (ev.for_ if both > 0.5 else ev.against).append(
+                f"other bogie at that frequency {other:+.1f} dB ({'both bogies: track' if both > 0.5 else 'one bogie only: a wheel rather than the track'})")
         return ev
 
     def fit(self, ctx: Context, ev: Evidence) -> FitResult:
@@ -437,6 +447,8 @@ class SensorMisalignment(Candidate):
 
     def fit(self, ctx: Context, ev: Evidence) -> FitResult:
         d0 = ev.init["roll_rad"]
+        if abs(np.degrees(d0)) < 0.5:
+            return self._fit_spectral(ctx)
         sim = ctx.simulate({self.key: {"roll_rad": d0}})  # the DC of y gives the angle directly
         best = FitResult(self.key, {"roll_rad": d0}, ctx.obj(sim), sim)
         if abs(np.degrees(d0)) > 0.5:  # the gravity leak is the DC of y: count how much of it is explained
@@ -445,6 +457,30 @@ class SensorMisalignment(Candidate):
                              for p in ctx.positions])
             spectral = (ctx.d0 - best.distance_db) / ctx.d0 if ctx.d0 > 0 else 0.0
             best.reduction = float(max(spectral, 0.9 * (1 - abs(after) / max(abs(before), 1e-12))))
+        return best
+
+
+    def _fit_spectral(self, ctx: Context) -> FitResult:
+        """No DC to read the angle from (e.g. behind a piezo high-pass): the roll leaks sin(roll)·a_z into y,
+        so fit |roll| in 0.3-10 degrees on the band levels, both signs (the y-z cross term has the sign)."""
+        sims: dict[float, Recording] = {}
+
+        def d(a: float) -> float:
+            sims[a] = ctx.simulate({self.key: {"roll_rad": a}})
+            return ctx.obj(sims[a])
+
+        best: FitResult | None = None
+        for sign in (1.0, -1.0):
+
+            def dd(u: float, sg: float = sign) -> float:
+                return d(sg * float(np.radians(u)))
+
+            x, dist = search_log(dd, 0.3, 10.0, 5)
+            roll = sign * float(np.radians(x))
+            if best is None or dist < best.distance_db:
+                best = FitResult(self.key, {"roll_rad": roll}, dist, sims.get(roll) or ctx.simulate({self.key: {"roll_rad": roll}}))
+        assert best is not None
+        best.n_sims = len(sims)
         return best
 
 

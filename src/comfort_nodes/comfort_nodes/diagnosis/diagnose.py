@@ -99,7 +99,7 @@ def tolerance_factor(key: str, params: dict, tolerance: float) -> float:
 
 def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None = None, fit_fraction: float = 0.5,
              max_lag_m: float = 100.0, keys: tuple[str, ...] | None = None, min_signature: float = 0.08,
-             param_tolerance: float = 0.2,
+             param_tolerance: float = 0.2, runner_up_signature: float = 0.15,
              progress: Callable[[str], None] | None = None) -> Diagnosis:
     say = progress or (lambda s: None)
     n0 = getattr(backend, "n_sims", 0)
@@ -153,7 +153,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
         for r in results[1:]:
             cand = BY_KEY[r.key]
             ev = cand.evidence(ctx2)
-            if ev.score < 0.3:
+            if ev.score < runner_up_signature:
                 runner_up.append({"key": r.key, "signature_score": round(ev.score, 4), "fitted": False})
                 continue
             fr = cand.fit(ctx2, ev)
@@ -172,11 +172,13 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
                                       {best.key: best.params, r.key: _clean(fr.params)}, ctx.d0, fr.distance_db,
                                       red_tot, _score(red2, ev.score), fr.sim)
         combo = top
-        # greedy forward selection: the runner-up is the best candidate *given* the first one
+        # greedy forward selection: the runner-up is the best candidate *given* the first one; the others
+        # follow by their signature on the residual gap (their own unconditional scores are stale: part of
+        # what they explained alone is what the best one explains)
         cond = [k for sc, k in sorted(conditional, reverse=True) if sc > 0.01]
-        if cond:
-            order = {k: i for i, k in enumerate([best.key, *cond])}
-            results.sort(key=lambda r: (order.get(r.key, len(order)), -r.score))
+        residual_sig = {u["key"]: u["signature_score"] for u in runner_up}
+        order = {k: i for i, k in enumerate([best.key, *cond])}
+        results.sort(key=lambda r: (order.get(r.key, len(order)), -residual_sig.get(r.key, 0.0), -r.score))
     say("held-out check")
     for r in [*results[:3], *([combo] if combo else [])]:
         if r.sim is None:
