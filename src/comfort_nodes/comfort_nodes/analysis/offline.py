@@ -788,11 +788,30 @@ class BagAnalyzer:
                 store.set_values(key, idx, [r.get(key) for r in rows])
 
     def _collect(self, outs: Iterable[Any]) -> None:
+        """Core outputs -> records, appended to their store in bulk (RecordStore.extend: same rows)."""
+        res = self.res
+        by_store: dict[int, tuple[Any, list[dict[str, Any]]]] = {}
+        stores = {"window": res.windows, "block": res.blocks, "event": res.events, "quality": res.core_quality}
+        cat_of: dict[type, str] = {}
         for o in outs:
             rec = record(o)
-            cat = _category(rec)
-            {"window": self.res.windows, "block": self.res.blocks, "event": self.res.events,
-             "quality": self.res.core_quality}.get(cat, self.res.core_other).append(rec)
+            cls = type(o)
+            cat = cat_of.get(cls) if cls is not dict else None
+            if cat is None:
+                cat = _category(rec)
+                if cls is not dict:
+                    cat_of[cls] = cat
+            store = stores.get(cat, res.core_other)
+            ent = by_store.get(id(store))
+            if ent is None:
+                ent = by_store[id(store)] = (store, [])
+            ent[1].append(rec)
+        for store, recs in by_store.values():
+            if hasattr(store, "extend"):
+                store.extend(recs)
+            else:
+                for r in recs:
+                    store.append(r)
 
     # -- end of bag ----------------------------------------------------------------------------------
     def _finish(self, bag: BagSource) -> None:

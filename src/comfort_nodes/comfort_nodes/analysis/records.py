@@ -55,6 +55,29 @@ class _ObjColumn:
             self.index[key] = code
         self.codes.append(code)
 
+    def extend(self, vals: list[Any]) -> None:
+        """``append`` of each value, interning in one pass when every value is hashable."""
+        index = self.index
+        try:
+            keys = [tuple(v) if isinstance(v, list) else v for v in vals]
+            codes = [index.get(k, -1) for k in keys]
+        except TypeError:  # something unhashable: one at a time (nothing was changed yet)
+            for v in vals:
+                self.append(v)
+            return
+        if -1 in codes:  # new values, interned in order of first appearance as append does
+            for j, c in enumerate(codes):
+                if c == -1:
+                    k = keys[j]
+                    got = index.get(k)
+                    if got is None:
+                        v = vals[j]
+                        got = len(self.values)
+                        self.values.append(list(v) if isinstance(v, list) else v)
+                        index[k] = got
+                    codes[j] = got
+        self.codes.extend(codes)
+
     def get(self, i: int) -> Any:
         v = self.values[self.codes[i]]
         return list(v) if isinstance(v, list) else v
@@ -123,6 +146,36 @@ class RecordStore(Sequence[dict[str, Any]]):
                 if len(col) <= self._n:
                     (col if isinstance(col, _ObjColumn) else self._to_object(key)).append(_MISSING)
         self._n += 1
+
+    def extend(self, rows: Sequence[dict[str, Any]]) -> None:
+        """Append many rows; the same result as ``append`` on each, one column at a time when the rows
+        share this store's keys in order (a run of one record type), else row by row."""
+        if not rows:
+            return
+        keys = tuple(rows[0])
+        if self._n == 0 and not self._cols:
+            self.append(rows[0])  # creates the columns with their types
+            rows = rows[1:]
+            if not rows:
+                return
+        if tuple(self._cols) != keys or any(tuple(r) != keys for r in rows):
+            for r in rows:
+                self.append(r)
+            return
+        for key in keys:
+            col = self._cols[key]
+            vals = [r[key] for r in rows]
+            if isinstance(col, _ObjColumn):
+                col.extend(vals)
+                continue
+            tc = col.typecode
+            if set(map(type, vals)) == {bool if tc == "b" else (int if tc == "q" else float)} and (
+                    tc != "q" or (-(2**63) <= min(vals) and max(vals) < 2**63)):
+                col.extend(vals)  # type: ignore[arg-type]
+                continue
+            obj = self._to_object(key)  # a value of another type: the object column, as append does
+            obj.extend(vals)
+        self._n += len(rows)
 
     # -- reading ----------------------------------------------------------------------------------
     def __len__(self) -> int:

@@ -1,0 +1,43 @@
+"""RecordStore.extend (bulk append used by the analyser) gives the same store as append row by row."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from comfort_nodes.analysis.records import RecordStore
+
+
+def _rows(rng: np.random.Generator, n: int) -> list[dict]:
+    vals = [1, -3, 2**63, 1.5, math.nan, True, False, "a", "b", None, ["x", "y"], ("x", "y"), [["u"]], {"k": 1}]
+    keys = ["i", "f", "s", "v", "r"]
+    out = []
+    for _ in range(n):
+        if rng.random() < 0.8:  # a run of one record type (the analyser's case)
+            out.append({"i": int(rng.integers(-5, 5)), "f": float(rng.standard_normal()), "s": "p",
+                        "v": bool(rng.random() < 0.5), "r": ["gap"] if rng.random() < 0.3 else []})
+        else:
+            ks = [k for k in keys if rng.random() < 0.8]
+            out.append({k: vals[int(rng.integers(0, len(vals)))] for k in ks})
+    return out
+
+
+def _same(a: RecordStore, b: RecordStore) -> bool:
+    return len(a) == len(b) and a.keys() == b.keys() and [repr(r) for r in a] == [repr(r) for r in b] and \
+        all(a.column(k).dtype == b.column(k).dtype for k in a.keys())
+
+
+def test_extend_equals_append() -> None:
+    rng = np.random.default_rng(0)
+    for case in range(300):
+        rows = _rows(rng, int(rng.integers(0, 40)))
+        a, b = RecordStore(), RecordStore()
+        for r in rows:
+            a.append(r)
+        k = 0
+        while k < len(rows):
+            step = int(rng.integers(1, 12))
+            b.extend(rows[k : k + step])
+            k += step
+        assert _same(a, b), case
