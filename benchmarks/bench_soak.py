@@ -98,22 +98,47 @@ def plot_rss(procs: list[fk.Proc], path: Path, warmup_s: float) -> None:
     plt.close(fig)
 
 
+DEFAULT_SCENARIO = Path(__file__).resolve().parents[1] / "src/track_sim/track_sim/scenarios/default.yaml"
+#: the recorder splits the bag by size in a soak: the default hourly split counts log (= wall) time, which an
+#: accelerated run compresses, so one file would hold a day's chunk index; 1 GiB is ~4 train hours at 5 IMUs
+SPLIT_BYTES = 2**30
+
+
+def soak_scenario(work: Path, positions: list[str] | None) -> str:
+    """The packaged default scenario, or a copy of it in ``work`` with only ``positions`` as IMUs."""
+    if not positions:
+        return ""
+    import yaml
+
+    sc = yaml.safe_load(DEFAULT_SCENARIO.read_text())
+    known = sc["sensors"]["positions"]
+    bad = [x for x in positions if x not in known]
+    if bad:
+        raise SystemExit(f"--positions: {bad} not in the default scenario's positions {known}")
+    sc["sensors"]["positions"] = list(positions)
+    path = work / "soak_scenario.yaml"
+    path.write_text(yaml.safe_dump(sc, sort_keys=False))
+    return str(path)
+
+
 def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2.0,
-         domain: int | None = None) -> tuple[list[dict], dict[str, Any]]:
+         domain: int | None = None, positions: list[str] | None = None) -> tuple[list[dict], dict[str, Any]]:
     from tqdm import tqdm
 
     from comfort_nodes.analysis.offline import analyze_bag
 
     train_s = hours * 3600.0
     work.mkdir(parents=True, exist_ok=True)
+    scenario = soak_scenario(work, positions)
     bag = work / "bags" / "soak"
     with fk.Suite(work, domain or fk.domain_for("soak")) as s:
         mon = s.node("monitor", "monitor_node", {"reliable": True, "summary_file": str(work / "monitor_summary.json"),
                                                  "qos_depth": 20000})
         rec = s.node("recorder", "recorder_node", {"output_dir": str(work / "bags"), "bag_name": "soak",
-                                                   "qos_depth": 20000})
+                                                   "qos_depth": 20000, "max_bag_size_bytes": SPLIT_BYTES})
         time.sleep(2.0)
-        sim = s.node("sim", "sim_node", {"rate_factor": rate_factor, "duration_s": train_s, "reliable": True,
+        sim = s.node("sim", "sim_node", {**({"scenario": scenario} if scenario else {}),
+                                         "rate_factor": rate_factor, "duration_s": train_s, "reliable": True,
                                          "wait_for_subscribers": 2, "wait_timeout_s": 60.0, "linger_s": 3.0,
                                          "qos_depth": 20000})
         wall0 = time.monotonic()
@@ -156,7 +181,8 @@ def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2
     recv = sum(h.get("received", 0) for h in json.loads((work / "monitor_summary.json").read_text())
                .get("health", {}).values()) if (work / "monitor_summary.json").exists() else 0
     info = {"train_s": train_s, "sim_wall_s": sim_wall, "published": published, "monitor_received": recv,
-            "bag_imu_messages": res.n_imu_messages, "acceleration": accel, "rss_growth": growth,
+            "bag_imu_messages": res.n_imu_messages, "bag_files": len(list(bag.glob("*.mcap"))),
+            "positions": positions or "default (5)", "acceleration": accel, "rss_growth": growth,
             "rss_mb_end": {p.name: (p.rss[-1][1] / 2**20 if p.rss else None) for p in procs},
             "live_vs_offline_max_rel": worst, "differences": notes[:10], "offline_analysis_s": offline_s,
             "recorder_exit": rc_rec, "monitor_exit": rc_mon, "png": str(work / "soak_rss.png")}
@@ -174,13 +200,14 @@ def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2
     return rows, info
 
 
-def run(quick: bool, hours: float | None = None, rate_factor: float = 0.0, out: Path | None = None) -> list[dict]:
+def run(quick: bool, hours: float | None = None, rate_factor: float = 0.0, out: Path | None = None,
+        positions: list[str] | None = None) -> list[dict]:
     if hours is None:  # COMFORT_SOAK_HOURS lets run_all.py bound the full run (24 h takes ~1.5 h of wall time)
         hours = float(os.environ.get("COMFORT_SOAK_HOURS", "24"))
     h = 20.0 / 60.0 if quick else hours
     work = Path(out) if out else Path(tempfile.mkdtemp(prefix="bench_soak_"))
     try:
-        rows, info = soak(work, h, rate_factor)
+        rows, info = soak(work, h, rate_factor, positions=positions)
         print(json.dumps(info, indent=1, default=str))
     finally:
         if out is None:
@@ -194,8 +221,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--hours", type=float, default=None, help="hours of train time (default 24)")
     ap.add_argument("--rate-factor", type=float, default=0.0, help="sim_node rate_factor (0 = as fast as possible)")
     ap.add_argument("--out", type=Path, default=None, help="keep the bag, logs and soak_rss.png here")
+    ap.add_argument("--positions", nargs="+", default=None, metavar="POS",
+                    help="IMU positions of the default scenario to simulate (default: all five)")
     a = ap.parse_args(argv)
-    rows = run(a.quick, a.hours, a.rate_factor, a.out)
+    rows = run(a.quick, a.hours, a.rate_factor, a.out, a.positions)
     print("\n| figure | goal | value | unit | baseline | ratio | pass |\n|---|---|---|---|---|---|---|")
     for r in rows:
         print("| " + " | ".join(f"{r[k]:.4g}" if isinstance(r[k], float) else str(r[k]) for k in
