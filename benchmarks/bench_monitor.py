@@ -72,7 +72,9 @@ def generate(prefix: str, n_topics: int, rate_total: float, duration_s: float, w
                 pub.publish(row.tobytes())
                 sent += 1
     elapsed = time.monotonic() - t0
-    time.sleep(1.0)
+    # keep the writers alive while the receiver drains: samples still queued in the receiver's
+    # transport when their writer is deleted are discarded (a loaded receiver lags by > 1 s)
+    time.sleep(2.5)
     print(json.dumps({"sent": sent, "elapsed_s": elapsed}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
@@ -149,6 +151,16 @@ def _start_monitor(tmp: Path, env: dict[str, str]) -> tuple[subprocess.Popen[byt
     return subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT), summary
 
 
+def _wait_log(path: Path, text: str, timeout_s: float) -> bool:
+    """Wait until ``text`` appears in the log file ``path`` (False after ``timeout_s``)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if path.exists() and text in path.read_text(errors="replace"):
+            return True
+        time.sleep(0.2)
+    return False
+
+
 def _stop(proc: subprocess.Popen[bytes]) -> None:
     proc.send_signal(signal.SIGINT)
     try:
@@ -161,7 +173,7 @@ def run(quick: bool) -> list[dict[str, Any]]:
     env = _env()
     rates = [5000.0, 10000.0] if quick else [5000.0, 10000.0, 15000.0, 20000.0]
     duration = 3.0 if quick else 6.0
-    cpu_duration = 14.0 if quick else 26.0  # the first ~8 s are warm-up, not measured
+    cpu_duration = 14.0 if quick else 26.0  # generator run; measured from 3 s after the pipeline start
     rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as td:
         tmp = Path(td)
@@ -187,7 +199,12 @@ def run(quick: bool) -> list[dict[str, Any]]:
         try:
             proc = subprocess.Popen([sys.executable, str(HERE), "--generate", "/bench/rt_", "3", "600",
                                      str(cpu_duration)], env=env, stdout=subprocess.PIPE, text=True)
-            time.sleep(8.0)  # monitor warm-up + discovery + subscription wait + settle
+            # measured from 3 s after the pipeline has started (monitor start-up, discovery and the
+            # first windows excluded whatever the machine's load; was a fixed 8 s after the start,
+            # which on a loaded machine still held the start-up's imports)
+            if not _wait_log(tmp / "b" / "monitor.log", "comfort pipeline started", cpu_duration):
+                time.sleep(8.0)
+            time.sleep(3.0)
             c0, w0 = _cpu_s(mon.pid), time.monotonic()
             proc.communicate(timeout=cpu_duration + 120)
             c1, w1 = _cpu_s(mon.pid), time.monotonic()

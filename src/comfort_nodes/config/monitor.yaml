@@ -8,7 +8,7 @@
     mapping_file: ""           # shared with comfort-analyze; "" = /imu/<position>[_seat|_backrest]
     pipeline_config_file: ""   # ComfortPipeline configuration; "" = its defaults (as comfort-analyze)
     output_file: ""            # .jsonl or .csv copy of every output record
-    max_batch_delay_s: 0.002
+    max_batch_delay_s: 0.1     # windows are pushed when their hop completes; smaller only adds wake-ups and pushes
     stale_timeout_s: 1.0       # STALE within ~1.1 s (checked every 0.1 s)
     diagnostics_period_s: 1.0
     saturation_mps2: 156.9     # 16 g

@@ -37,6 +37,7 @@ Exit codes: 0 = stopped (SIGINT/SIGTERM or ``exit_after_idle_s``), 2 = bad param
 from __future__ import annotations
 
 import csv
+import gc
 import json
 import os
 import random
@@ -50,7 +51,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from comfort_nodes.nodes.conversions import decode_imu_batch, dumps, ns_to_stamp, to_record
+from comfort_nodes.nodes.conversions import decode_imu_batch, dumps, ns_to_stamp, string_cdr, to_record
 from comfort_nodes.nodes.params import Param, declare, node_argv
 from track_sim.rosenv import apply_localhost_defaults
 
@@ -104,6 +105,9 @@ STALE_CHECK_PERIOD_S = 0.1
 #: the main loop waits event-driven from this long (stamp time, s) before a C_C hop completes
 HOP_GUARD_S = 0.03
 LATENCY_RESERVOIR = 4096
+#: the executor is spun when a service request waits (the wait set wakes on it) and, as a fallback
+#: for anything else on the main node, this often (s); a round costs ~1 ms of Python
+EXECUTOR_FALLBACK_S = 2.0
 
 
 class Reservoir:
@@ -161,6 +165,34 @@ def write_state(path: str, health: dict[str, Health], previous: dict[str, dict[s
     tmp = p.with_name(p.name + ".tmp")
     tmp.write_text(json.dumps({"topics": topics}, sort_keys=True))
     os.replace(tmp, p)
+
+class GcPauses:
+    """Cyclic-GC pauses per generation (count, total and max wall ms) from ``gc.callbacks``, for
+    the summary: tells whether collections sit in the latency tail."""
+
+    def __init__(self) -> None:
+        self.stats: dict[int, list[float]] = {}
+        self._t0 = 0.0
+        gc.callbacks.append(self._cb)
+
+    def _cb(self, phase: str, info: dict[str, Any]) -> None:
+        if phase == "start":
+            self._t0 = time.perf_counter()
+            return
+        ms = (time.perf_counter() - self._t0) * 1e3
+        st = self.stats.setdefault(int(info.get("generation", -1)), [0, 0.0, 0.0])
+        st[0] += 1
+        st[1] += ms
+        st[2] = max(st[2], ms)
+
+    def close(self) -> None:
+        if self._cb in gc.callbacks:
+            gc.callbacks.remove(self._cb)
+
+    def summary(self) -> dict[str, Any]:
+        return {f"gen{g}": {"n": int(n), "total_ms": round(t, 3), "max_ms": round(m, 3)}
+                for g, (n, t, m) in sorted(self.stats.items())}
+
 
 CC_CLASSES = [(0.2, "very comfortable"), (0.3, "comfortable"), (0.4, "medium"), (float("inf"), "less comfortable")]
 NMV_CLASSES = [(1.5, "very comfortable"), (2.5, "comfortable"), (3.5, "medium"), (4.5, "uncomfortable"),
@@ -234,12 +266,20 @@ class Health:
             if self.median_step_ns:
                 self.gaps += int(np.count_nonzero((steps > gap_factor * self.median_step_ns) & (steps <= jump_ns)))
         self.last_stamp_ns = int(t_ns[-1])
-        for s in seqs:  # DDS publication sequence numbers: a hole is a message lost on the way
-            if s is None:
-                continue
-            if self.last_seq is not None and s > self.last_seq + 1:
-                self.lost += s - self.last_seq - 1
-            self.last_seq = s if self.last_seq is None or s > self.last_seq else self.last_seq
+        # DDS publication sequence numbers: a hole above the highest number seen so far is a
+        # message lost on the way (a late, lower number is neither lost nor a new maximum)
+        known = [s for s in seqs if s is not None] if None in seqs else seqs
+        if known:
+            sq = np.asarray(known, dtype=np.int64)
+            top = np.maximum.accumulate(sq)
+            prev = np.empty_like(top)
+            prev[1:] = top[:-1]
+            prev[0] = sq[0] - 1 if self.last_seq is None else self.last_seq
+            if self.last_seq is not None:
+                np.maximum(prev, self.last_seq, out=prev)
+            holes = sq - prev - 1
+            self.lost += int(holes[holes > 0].sum())
+            self.last_seq = int(max(top[-1], prev[0]))
 
     def close_period(self, period_s: float) -> None:
         self.rate_hz = self.period_count / period_s if period_s > 0 else 0.0
@@ -274,7 +314,9 @@ class OutputFile:
         self._csv = self.path.suffix.lower() == ".csv"
         self._writer: Any = None
 
-    def write(self, recs: list[dict[str, Any]]) -> None:
+    def write(self, recs: list[dict[str, Any]], texts: dict[int, str] | None = None) -> None:
+        """Append records; ``texts`` maps ``id(rec)`` to its already encoded JSON (``dumps(rec)``,
+        e.g. the text just published), which a .jsonl file reuses."""
         for rec in recs:
             if self._csv:
                 flat = {k: (json.dumps(v) if isinstance(v, (list, dict)) else v) for k, v in rec.items()}
@@ -283,7 +325,8 @@ class OutputFile:
                     self._writer.writeheader()
                 self._writer.writerow(flat)
             else:
-                self._fh.write(dumps(rec) + "\n")
+                text = texts.get(id(rec)) if texts else None
+                self._fh.write((dumps(rec) if text is None else text) + "\n")
         self._fh.flush()
 
     def close(self) -> None:
@@ -316,9 +359,12 @@ class ComfortMonitor:
         load_core()  # import the core (scipy.signal: seconds on a loaded machine) now, not in the first callback
         self.previous_state = read_state(p["state_file"])
         self.pipeline: Any = None
-        self.warmup: list[tuple[str, np.ndarray, np.ndarray, Any, list[int], list[int]]] = []
+        self.warmup: list[tuple[str, np.ndarray, np.ndarray, Any, list[dict[str, Any]]]] = []
         self.odom_backlog: list[tuple[int, float]] = []
         self._warm_up(float(self.pipeline_config.get("fs_hz", 200.0)))
+        self._freeze_heap()
+        self.gc_pauses = GcPauses()
+        self._gc_off = False
         from comfort_nodes.analysis.mapping import load_mapping
 
         self.mapping = load_mapping(p["mapping_file"] or None)
@@ -334,7 +380,7 @@ class ComfortMonitor:
         self.health: dict[str, Health] = {}
         self.pending: dict[str, list[tuple[bytes, dict[str, Any]]]] = {}
         self.pending_age: dict[str, float | None] = {}
-        self.vec_pubs: dict[str, Any] = {}
+        self.vec_pubs: dict[tuple[str, str], tuple[Any, Any]] = {}
         self.json_pubs: dict[str, Any] = {}
         self.events_pub = node.create_publisher(String, "/comfort/events", 100)
         self.diag_pub = node.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -343,9 +389,12 @@ class ComfortMonitor:
         self.latency_rx_ms = Reservoir()
         self.latency_src_ms = Reservoir()
         self.records = 0
-        #: outputs of this poll's pushes whose windows are published but whose other records (events,
-        #: blocks) and output_file lines wait for the end of the poll (:meth:`emit_deferred`)
-        self.deferred: list[tuple[list[dict[str, Any]], str, list[dict[str, Any]]]] = []
+        #: JSON text of records published in this poll, by id(record), reused for output_file
+        self._texts: dict[int, str] = {}
+        #: outputs of this poll's pushes whose windows are published (their records by output index)
+        #: but whose other records (events, blocks) and output_file lines wait for the end of the
+        #: poll (:meth:`emit_deferred`)
+        self.deferred: list[tuple[list[Any], dict[int, dict[str, Any]], str]] = []
         self.first_rx: float | None = None
         self.last_rx: float | None = None
         self.errors: list[str] = []
@@ -450,14 +499,30 @@ class ComfortMonitor:
     def poll(self) -> int:
         """Drain every IMU subscription; push a topic's samples when they complete a C_C hop or
         have waited ``max_batch_delay_s``. Returns the number of messages taken."""
-        from sensor_msgs.msg import Imu
-
         now = time.monotonic()
         taken_total = 0
         if self.odom_sub is not None:
             with self.odom_sub.handle:
                 while (odom := self.odom_sub.handle.take_message(self.odom_sub.msg_type, False)) is not None:
                     self.on_odom(odom[0])
+        try:
+            taken_total = self._take_and_push(now, taken_total)
+        finally:
+            if self._gc_off:  # collections wait until this poll's windows are published
+                self._gc_off = False
+                gc.enable()
+        self.emit_deferred()
+        if taken_total:
+            self.last_rx = time.monotonic()  # idle is counted from the end of processing, not reception
+        return taken_total
+
+    def _take_and_push(self, now: float, taken_total: int) -> int:
+        """Drain each IMU queue; push a topic's samples when due (see :meth:`poll`). The cyclic GC
+        is disabled from the first hop-completing push on (``_gc_off``; :meth:`poll` enables it
+        again), so no collection pause lands between a hop's last sample and its window's
+        publication."""
+        from sensor_msgs.msg import Imu
+
         for topic, sub in self.subs.items():
             batch = self.pending[topic]
             n0 = len(batch)
@@ -482,10 +547,10 @@ class ComfortMonitor:
             completes_hop = (done + len(batch)) // self.hop_samples > done // self.hop_samples
             age = now - (self.pending_age[topic] or now)
             if completes_hop or age >= self.p["max_batch_delay_s"]:
+                if completes_hop and not self._gc_off and gc.isenabled():
+                    gc.disable()
+                    self._gc_off = True
                 self.flush_topic(topic)
-        self.emit_deferred()
-        if taken_total:
-            self.last_rx = time.monotonic()  # idle is counted from the end of processing, not reception
         return taken_total
 
     def flush_topic(self, topic: str) -> None:
@@ -509,6 +574,14 @@ class ComfortMonitor:
             self.odom_backlog.append((t, msg.pose.pose.position.x))
         elif hasattr(self.pipeline, "push_odometry"):
             self.pipeline.push_odometry(np.array([t], dtype=np.int64), np.array([msg.pose.pose.position.x]))
+
+    @staticmethod
+    def _freeze_heap() -> None:
+        """Collect once, then move every object alive now (modules, scipy, filter designs, the
+        pipeline) to the permanent generation: later collections only scan what the monitor
+        allocates while running, so a full collection no longer walks the ~10^5 start-up objects."""
+        gc.collect()
+        gc.freeze()
 
     def _warm_up(self, fs_hz: float) -> None:
         """Design the weighting filters once before subscribing (seconds of CPU; they are cached),
@@ -543,6 +616,7 @@ class ComfortMonitor:
         conf = getattr(self.pipeline, "config", None)
         self.hop_samples = max(1, int(round(getattr(conf, "hop_s", 1.0) * getattr(conf, "fs_hz", cfg["fs_hz"]))))
         self.log.info(f"comfort pipeline started: {type(self.pipeline).__name__} fs_hz={cfg['fs_hz']}")
+        self._freeze_heap()
         if self.odom_backlog and hasattr(self.pipeline, "push_odometry"):
             ot, oc = zip(*self.odom_backlog, strict=True)
             self.pipeline.push_odometry(np.array(ot, dtype=np.int64), np.array(oc))
@@ -577,8 +651,9 @@ class ComfortMonitor:
             self.errors.append(msg)
             self.log.error(msg)
             return
+        infos = [b[1] for b in batch]
         self.health[topic].update(
-            t_ns, acc, [b[1].get("publication_sequence_number") for b in batch], self.p["saturation_mps2"],
+            t_ns, acc, [i.get("publication_sequence_number") for i in infos], self.p["saturation_mps2"],
             self.p["gap_factor"], int(self.p["clock_jump_s"] * 1e9),
         )
         smap = self.sensor_map(topic, tuple(frame_ids[:1]))
@@ -587,10 +662,8 @@ class ComfortMonitor:
         if topic not in self.announced:
             self.announced.add(topic)
             self.log.info(f"{topic}: position '{smap.position}' channel {smap.kind} ({smap.source})")
-        rx = [b[1].get("received_timestamp") or 0 for b in batch]
-        src = [b[1].get("source_timestamp") or 0 for b in batch]
         if self.pipeline is None:
-            self.warmup.append((topic, t_ns, acc, smap, rx, src))
+            self.warmup.append((topic, t_ns, acc, smap, infos))
             mine = np.concatenate([w[1] for w in self.warmup if w[0] == topic])
             steps = np.diff(mine)
             steps = steps[steps > 0]
@@ -598,48 +671,54 @@ class ComfortMonitor:
                 return
             self.start_pipeline(1e9 / float(np.median(steps)))
             pending, self.warmup = self.warmup, []
-            for tp, t, a, sm, rx, src in pending:
-                self.push(tp, t, a, sm, rx, src)
+            for tp, t, a, sm, inf in pending:
+                self.push(tp, t, a, sm, inf)
             return
-        self.push(topic, t_ns, acc, smap, rx, src)
+        self.push(topic, t_ns, acc, smap, infos)
 
-    def push(self, topic: str, t_ns: np.ndarray, acc: np.ndarray, smap: Any, rx: list[int], src: list[int]) -> None:
+    def push(self, topic: str, t_ns: np.ndarray, acc: np.ndarray, smap: Any, infos: list[dict[str, Any]]) -> None:
         outputs = self.pipeline.push(smap.position, t_ns, smap.apply(acc), kind=smap.kind)
         if not outputs:
             return
-        recs = [to_record(o) for o in outputs]
 
         def latency(rec: dict[str, Any]) -> None:  # of a window: reception of its last sample -> published
-            if rec.get("type") != "ComfortWindow" or not isinstance(rec.get("t_end_ns"), int):
+            if not isinstance(rec.get("t_end_ns"), int):
                 return
             now_ns = time.time_ns()
             i = int(np.searchsorted(t_ns, rec["t_end_ns"], side="right")) - 1
-            i = min(max(i, 0), len(rx) - 1)
-            if rx[i]:
-                self.latency_rx_ms.add((now_ns - rx[i]) / 1e6)
-            if src[i]:
-                self.latency_src_ms.add((now_ns - src[i]) / 1e6)
+            info = infos[min(max(i, 0), len(infos) - 1)]
+            rx, src = info.get("received_timestamp") or 0, info.get("source_timestamp") or 0
+            if rx:
+                self.latency_rx_ms.add((now_ns - rx) / 1e6)
+            if src:
+                self.latency_src_ms.add((now_ns - src) / 1e6)
 
         # Windows first, at once: the other topics' pushes of this poll and the events (which the
-        # pipeline lists before the window) would otherwise delay them by milliseconds each.
-        windows = [r for r in recs if r.get("type") == "ComfortWindow"]
-        self.emit(windows, smap.position, latency, write=False)
-        self.deferred.append((recs, smap.position, [r for r in recs if r.get("type") != "ComfortWindow"]))
+        # pipeline lists before the window; ~25 per hop on a rough track) would otherwise delay them
+        # by milliseconds; only the windows are converted here, the rest at the end of the poll.
+        windows = {i: to_record(o) for i, o in enumerate(outputs) if _is_window(o)}
+        self.emit(list(windows.values()), smap.position, latency, write=False)
+        self.deferred.append((outputs, windows, smap.position))
 
     def emit_deferred(self) -> None:
-        """Publish the deferred records and write every record to ``output_file`` in pipeline order."""
+        """Convert and publish the deferred records and write every record to ``output_file`` in
+        pipeline order."""
         deferred, self.deferred = self.deferred, []
-        for recs, position, rest in deferred:
-            self.emit(rest, position, write=False)
+        for outputs, windows, position in deferred:
+            recs = [windows[i] if i in windows else to_record(o) for i, o in enumerate(outputs)]
+            self.emit([r for i, r in enumerate(recs) if i not in windows], position, write=False)
             if self.out is not None:
-                self.out.write(recs)
+                self.out.write(recs, self._texts)
+        self._texts.clear()
 
     def emit(self, recs: list[dict[str, Any]], position: str, published: Any = None, write: bool = True) -> None:
         """Publish each record (``published(rec)`` is called right after), then write them to ``output_file``."""
         for rec in recs:
             rec.setdefault("position", position)
             try:
-                self._publish_record(rec)
+                text = self._publish_record(rec)
+                if text is not None and self.out is not None:
+                    self._texts[id(rec)] = text
             except Exception as exc:  # noqa: BLE001 - a publishing problem must never stop the monitor
                 msg = f"publishing {rec.get('type')} of {rec.get('position')}: {exc}"
                 if msg not in self.errors:
@@ -649,36 +728,48 @@ class ComfortMonitor:
                 published(rec)
         self.records += len(recs)
         if write and self.out is not None:
-            self.out.write(recs)
+            self.out.write(recs, self._texts)
+            self._texts.clear()
 
-    def _publish_record(self, rec: dict[str, Any]) -> None:
-        from std_msgs.msg import String
-
+    def _publish_record(self, rec: dict[str, Any]) -> str | None:
+        """Publish one record on its topic(s); returns its JSON text if one was published. JSON
+        records go out pre-serialized (:func:`string_cdr`: the bytes rclpy would produce)."""
         pos = str(rec.get("position"))
         rtype = str(rec.get("type", "record"))
         published_triple = False
-        for prefix in ("cc", "aw", "wz"):
-            if all(f"{prefix}_{ax}" in rec for ax in "xyz"):
-                self._publish_vector(pos, prefix, rec)
+        for prefix, keys in _TRIPLES:
+            if keys[0] in rec and keys[1] in rec and keys[2] in rec:
+                self._publish_vector(pos, prefix, rec, keys)
                 published_triple = True
+        text = None
         if "event" in rtype.lower():
-            self.events_pub.publish(String(data=dumps(rec)))
+            text = dumps(rec)
+            self.events_pub.publish(string_cdr(text))
         elif not published_triple or any(k in rec for k in ("n_mv", "a_v", "n_va", "n_vd")):
-            self._json_pub(pos, _snake(rtype)).publish(String(data=dumps(rec)))
-        self.latest.setdefault(pos, {}).update({k: v for k, v in rec.items() if isinstance(v, (int, float))})
+            text = dumps(rec)
+            self._json_pub(pos, _snake(rtype)).publish(string_cdr(text))
+        latest = self.latest.get(pos)
+        if latest is None:
+            latest = self.latest[pos] = {}
+        latest.update({k: v for k, v in rec.items() if isinstance(v, (int, float))})
+        return text
 
-    def _publish_vector(self, position: str, prefix: str, rec: dict[str, Any]) -> None:
-        from geometry_msgs.msg import Vector3Stamped
+    def _publish_vector(self, position: str, prefix: str, rec: dict[str, Any], keys: tuple[str, str, str]) -> None:
+        """Publish one per-axis triple; the message of each topic is allocated once and refilled
+        (``publish`` serializes it at the call, so reuse is safe)."""
+        key = (position, prefix)
+        pm = self.vec_pubs.get(key)
+        if pm is None:
+            from geometry_msgs.msg import Vector3Stamped
 
-        key = f"{position}/{prefix}"
-        pub = self.vec_pubs.get(key)
-        if pub is None:
-            pub = self.vec_pubs[key] = self.node.create_publisher(Vector3Stamped, f"/comfort/{topic_token(position)}/{prefix}", 50)
-        msg = Vector3Stamped()
+            msg = Vector3Stamped()
+            msg.header.frame_id = f"imu_{position}"
+            pub = self.node.create_publisher(Vector3Stamped, f"/comfort/{topic_token(position)}/{prefix}", 50)
+            pm = self.vec_pubs[key] = (pub, msg)
+        pub, msg = pm
         t_end = rec.get("t_end_ns", rec.get("t_ns", 0)) or 0
         msg.header.stamp.sec, msg.header.stamp.nanosec = ns_to_stamp(int(t_end))
-        msg.header.frame_id = f"imu_{position}"
-        vals = [rec[f"{prefix}_{ax}"] for ax in "xyz"]
+        vals = [rec[k] for k in keys]
         msg.vector.x, msg.vector.y, msg.vector.z = (float("nan") if v is None else float(v) for v in vals)
         pub.publish(msg)
 
@@ -780,7 +871,7 @@ class ComfortMonitor:
             "health": {t: {k: v for k, v in vars(h).items() if k not in ("steps", "previous")}
                        for t, h in self.health.items()},
             "latency_rx_ms": self.latency_rx_ms.percentiles(), "latency_src_ms": self.latency_src_ms.percentiles(),
-            "pipeline": pipe, "errors": self.errors,
+            "pipeline": pipe, "errors": self.errors, "gc_pauses": self.gc_pauses.summary(),
             "active_s": (self.last_rx - self.first_rx) if self.first_rx and self.last_rx else 0.0,
         }
 
@@ -798,6 +889,17 @@ class ComfortMonitor:
             write_state(self.p["state_file"], self.health, self.previous_state)
         if self.p["summary_file"]:
             Path(self.p["summary_file"]).write_text(json.dumps(self.summary(), indent=1, default=str))
+
+
+#: per-axis triples published as Vector3Stamped: (topic suffix, record keys)
+_TRIPLES = tuple((prefix, (f"{prefix}_x", f"{prefix}_y", f"{prefix}_z")) for prefix in ("cc", "aw", "wz"))
+
+
+def _is_window(output: Any) -> bool:
+    """Is a pipeline output a C_C window (record type ``ComfortWindow``)?"""
+    if isinstance(output, dict):
+        return output.get("type") == "ComfortWindow"
+    return type(output).__name__ == "ComfortWindow"
 
 
 def topic_token(name: str) -> str:
@@ -837,7 +939,7 @@ def run(argv: list[str]) -> int:
         rclpy.try_shutdown()
         return 2
     executor = SingleThreadedExecutor()
-    executor.add_node(node)  # parameter services (woken by the wait set) and anything else, every 0.5 s
+    executor.add_node(node)  # parameter services (woken by the wait set) and anything else, every 2 s
     period = p["poll_period_s"]
     next_spin = 0.0
     service_ready = False
@@ -848,7 +950,7 @@ def run(argv: list[str]) -> int:
             next_job = monitor.run_due(t)
             if service_ready or t >= next_spin:
                 executor.spin_once(timeout_sec=0.0)
-                next_spin = t + 0.5
+                next_spin = t + EXECUTOR_FALLBACK_S
             # event-driven near a hop's end (wake when a message or request arrives), else sleep until
             # a pending batch, a job or the hop's last samples are due
             until = min(next_spin, next_job, monitor.next_due(t), t + period)
