@@ -541,16 +541,19 @@ class _SperlingPsd:
         k = bf.shape[0] // self.n
         if k:
             xs = bx[:, : k * self.n].reshape(2, k, self.n)
-            good = ~np.any(bf[: k * self.n].reshape(k, self.n) != 0, axis=1)
-            for j in np.flatnonzero(good):
-                seg = xs[:, j, :]
-                seg = (seg - seg.mean(axis=1, keepdims=True)) * self.win
-                p = np.abs(np.fft.rfft(seg, axis=1)) ** 2 * self.scale
-                p[:, 1:-1] *= 2.0
+            good = np.flatnonzero(~np.any(bf[: k * self.n].reshape(k, self.n) != 0, axis=1))
+            if good.size:
+                # all complete segments at once; each row gets the same operations as alone, and the
+                # running sum adds them one after the other (add.accumulate), so the result does not
+                # depend on how the stream was split into pushes
+                seg = xs[:, good, :] if good.size < k else xs
+                seg = (seg - seg.mean(axis=2, keepdims=True)) * self.win
+                p = np.abs(np.fft.rfft(seg, axis=2)) ** 2 * self.scale
+                p[:, :, 1:-1] *= 2.0
                 if self.n % 2:
-                    p[:, -1] *= 2.0
-                self.acc = self.acc + p
-                self.count += 1
+                    p[:, :, -1] *= 2.0
+                self.acc = np.add.accumulate(np.concatenate([self.acc[:, None, :], p], axis=1), axis=1)[:, -1, :]
+                self.count += int(good.size)
         self._bx = bx[:, k * self.n:].copy()
         self._bf = bf[k * self.n:].copy()
 
