@@ -155,12 +155,16 @@ def seed000_contributions(family: str = "german_low", speeds_kmh: tuple[float, .
     return rows
 
 
+LRV_TRACK = {"family": "german_high", "lambda_min_m": 1.0, "lambda_max_m": 120.0}
+
+
 def lrv_scenario(speed_kmh: float, scale: float, wheels: tuple[WheelPolygon, ...] = (),
-                 payload: str = "rated", sensor: str = "front_bogie") -> Scenario:
-    """Seed 004 run: LRV, straight track (German high-disturbance spectrum 1-120 m), 300 s (one N_MV block)."""
+                 payload: str = "rated", sensor: str = "front_bogie",
+                 irregularity: dict[str, Any] | None = None) -> Scenario:
+    """Seed 004 run: LRV, straight track (default German high-disturbance spectrum 1-120 m), 300 s (one N_MV block)."""
     return Scenario(name=f"lrv-{speed_kmh:.0f}", seed=5, preset="seed004_lrv", payload=payload,
                     speed_mps=speed_kmh / 3.6, duration_s=302.0,
-                    irregularity={"family": "german_high", "lambda_min_m": 1.0, "lambda_max_m": 120.0},
+                    irregularity=dict(irregularity or LRV_TRACK),
                     irregularity_scale=scale, wheels=wheels, positions=(sensor,), segment_s=310.0,
                     pad_s=20.0)
 
@@ -188,6 +192,14 @@ def seed004_tables() -> dict[str, list[tuple]]:
     out["table 4.1"] = [(a, pub, n_mv_of(lrv_scenario(70, scale, (WheelPolygon(1, 1, a),))))
                         for a, pub in SEED004_T41.items()]
     return out
+
+
+def seed004_speed_trend(irregularity: dict[str, Any] | None = None) -> tuple[float, list[tuple[int, float, float]]]:
+    """Table 4.3 without polygon on another track: scale calibrated at 70 km/h to 2.79, then rows
+    (speed, published, predicted) for 30-70 km/h (H4c diagnosis of the low-speed deficit)."""
+    scale = 2.79 / n_mv_of(lrv_scenario(70, 1.0, irregularity=irregularity))
+    return scale, [(v, pub_np, n_mv_of(lrv_scenario(v, scale, irregularity=irregularity)))
+                   for v, (_pub_p, pub_np) in SEED004_T43.items()]
 
 
 def seed004_table49_axle() -> tuple[float, list[tuple]]:
@@ -260,8 +272,22 @@ def seed004_polygon_plausibility(order: int = 6, amplitude_m: float = 1e-4, spee
     return out
 
 
+#: seed 000 s.4.1: overall r.m.s. weighted acceleration measured at the passenger seat, 210 km/h, 30 Hz low-pass
+SEED000_MEASURED_210_MPS2 = 0.356
+
+
+def seed000_level_210(family: str = "german_low") -> float:
+    """Overall weighted acceleration (m/s^2) on the extended track at 210 km/h (compare 0.356 measured)."""
+    irr = {"family": family, "lambda_min_m": 1.0, "lambda_max_m": 300.0}
+    return overall_weighted_mps2(seed000_hst_track(210, irregularity=irr, geometry_extension=dict(SEED000_EXTENSION)))
+
+
 def _main() -> None:
-    """``python -m track_sim.vehicle.validation``: seed 000 findings (extended track) and the Fig. 9 analogue."""
+    """``python -m track_sim.vehicle.validation``: seed 000 findings (extended track), the absolute level at
+    210 km/h and the Fig. 9 analogue."""
+    for fam in ("german_low", "china_hsr"):
+        print(f"{fam}: overall weighted at 210 km/h {seed000_level_210(fam):.3f} m/s^2 "
+              f"(seed 000 s.4.1 measured {SEED000_MEASURED_210_MPS2})")
     print(f"{'finding':45s} {'published':>9s} {'predicted':>9s} {'ratio':>6s}  within x1.5")
     for name, pub, pred, ratio in seed000_findings():
         print(f"{name:45s} {pub:9.3f} {pred:9.3f} {ratio:6.2f}  {'yes' if 1 / 1.5 <= ratio <= 1.5 else 'no'}")
