@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from comfort_nodes.nodes.conversions import encode_imu_batch, ns_to_stamp
-from comfort_nodes.nodes.params import Param, declare, node_argv
+from track_sim.nodes.imu_msgs import encode_imu_batch, ns_to_stamp
+from track_sim.nodes.params import Param, declare, node_argv
 from track_sim.rosenv import apply_localhost_defaults
 
 NODE_NAME = "sim_node"
@@ -208,9 +208,7 @@ def run(argv: list[str]) -> int:
         if truth_pub is not None and truth is not None:
             import json
 
-            from comfort_nodes.nodes.conversions import to_record
-
-            truth_pub.publish(String(data=json.dumps({"t_ns": int(t_ns[0]), "excitation": to_record(truth)})))
+            truth_pub.publish(String(data=json.dumps({"t_ns": int(t_ns[0]), "excitation": _truth_record(truth)})))
         rclpy.spin_once(node, timeout_sec=0.0)
     log.info(f"published {published} IMU messages in {time.monotonic() - wall0:.2f} s")
     from rclpy.duration import Duration
@@ -223,6 +221,34 @@ def run(argv: list[str]) -> int:
     node.destroy_node()
     rclpy.try_shutdown()
     return 0
+
+
+def _truth_record(truth: Any) -> Any:
+    """The excitation truth as JSON-able data: the analyser's record normalisation when the comfort
+    package is installed (as before), else plain dataclass fields (track_sim alone)."""
+    try:
+        from comfort_nodes.nodes.conversions import to_record  # optional: comfort_nodes depends on us
+    except ImportError:
+        import dataclasses
+
+        def plain(v: Any) -> Any:
+            if dataclasses.is_dataclass(v) and not isinstance(v, type):
+                return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
+            if isinstance(v, dict):
+                return {str(k): plain(x) for k, x in v.items()}
+            if isinstance(v, (list, tuple)):
+                return [plain(x) for x in v]
+            if isinstance(v, np.ndarray):
+                return plain(v.tolist())
+            if isinstance(v, np.generic):
+                return v.item()
+            if isinstance(v, float) and v != v:
+                return None
+            return v
+
+        rec = plain(truth)
+        return dict(rec, type=type(truth).__name__) if isinstance(rec, dict) else rec
+    return to_record(truth)
 
 
 def main(argv: list[str] | None = None) -> int:
