@@ -207,7 +207,12 @@ def test_seat_channels_default_set_is_seed000_unity():
 def test_seat_sdof_and_measured_csv_transmissibility(tmp_path):
     """H = G_ab/G_aa (seed 000 eq. 1) re-estimated from the simulated floor and seat signals equals the SDOF
     closed form (1 + 2j zeta r)/(1 - r^2 + 2j zeta r) within 5 %; a measured H written to CSV gives the same."""
-    from track_sim.sensors.seat import SeatChannel, Transmissibility, estimate_transmissibility, write_transmissibility_csv
+    from track_sim.sensors.seat import (
+        SeatChannel,
+        Transmissibility,
+        estimate_transmissibility,
+        write_transmissibility_csv,
+    )
     fn, zeta = 4.5, 0.3
     r = _seat_run({"position": "seat", "channels": {"z": {"from": "z", "sdof": {"f_hz": fn, "zeta": zeta}}}})
     a = r.imu["seat"].acc_mps2[:, 2]

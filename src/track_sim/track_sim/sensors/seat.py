@@ -96,6 +96,12 @@ def write_transmissibility_csv(path: str, t: Transmissibility) -> None:
                header="freq_hz,re,im,coherence", comments="")
 
 
+def _real(v: object, where: str, lo: float, hi: float) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or not lo <= v <= hi:
+        raise ValueError(f"{where} = {v!r}: must be a finite number in [{lo}, {hi}]")
+    return float(v)
+
+
 def seat_channels_from_dict(data: dict | bool | None, where: str = "sensors.seat") -> tuple[str | None, tuple[SeatChannel, ...]]:
     """``{position: NAME, channels: {name: {from: x|y|z, gain | sdof: {f_hz, zeta} | csv: PATH}}}`` ->
     (floor position name or None = the first, channels). ``true`` or ``{}``: the seed 000 set, unity."""
@@ -125,19 +131,15 @@ def seat_channels_from_dict(data: dict | bool | None, where: str = "sensors.seat
         if sum(k in ch for k in ("gain", "sdof", "csv")) > 1:
             raise ValueError(f"{w}: give one of gain, sdof, csv")
 
-        def real(v: object, key: str, lo: float, hi: float) -> float:
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or not lo <= v <= hi:
-                raise ValueError(f"{w}.{key} = {v!r}: must be a finite number in [{lo}, {hi}]")
-            return float(v)
         kw: dict = {}
         if "gain" in ch:
-            kw["gain"] = real(ch["gain"], "gain", -10.0, 10.0)
+            kw["gain"] = _real(ch["gain"], f"{w}.gain", -10.0, 10.0)
         if "sdof" in ch:
             s = ch["sdof"]
             if not isinstance(s, dict) or sorted(s) != ["f_hz", "zeta"]:
                 raise ValueError(f"{w}.sdof: must be a mapping {{f_hz, zeta}}")
-            kw["sdof_f_hz"] = real(s["f_hz"], "sdof.f_hz", 0.1, 100.0)
-            kw["sdof_zeta"] = real(s["zeta"], "sdof.zeta", 0.0, 5.0)
+            kw["sdof_f_hz"] = _real(s["f_hz"], f"{w}.sdof.f_hz", 0.1, 100.0)
+            kw["sdof_zeta"] = _real(s["zeta"], f"{w}.sdof.zeta", 0.0, 5.0)
         if "csv" in ch:
             try:
                 kw["measured"] = read_transmissibility_csv(str(ch["csv"]))

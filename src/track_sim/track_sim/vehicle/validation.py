@@ -151,7 +151,7 @@ def seed000_contributions(family: str = "german_low", speeds_kmh: tuple[float, .
         vals = [overall_weighted_mps2(seed000_hst_track(v, irregularity=irr, geometry_extension=dict(SEED000_EXTENSION),
                                                         effects={**on, **off}))
                 for off in ({}, {"lateral": False}, {"vertical": False})]
-        rows.append((float(v), *vals))
+        rows.append((float(v), vals[0], vals[1], vals[2]))
     return rows
 
 
