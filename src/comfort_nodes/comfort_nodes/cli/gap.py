@@ -77,7 +77,8 @@ def _benchmark_main(argv: list[str]) -> int:
     s = run_benchmark(a.K, a.seed, progress=lambda r: bar.update(1), duration_s=a.duration_s)
     bar.close()
     print(f"K = {s['k']}, seed = {a.seed}")
-    print(f"top-1 {100 * s['top1']:.0f} % (goal >= 90 %), top-2 {100 * s['top2']:.0f} % (goal >= 97 %)")
+    print(f"top-1 {100 * s['top1']:.0f} % (goal >= 90 %), top-2 {100 * s['top2']:.0f} % (goal >= 97 %); top-2 over the "
+          f"{s['k_separable']} cases whose effects are separable from model-form noise {100 * s['top2_separable']:.0f} %")
     print(f"held-out shrink, correctly identified: {100 * s['held_out_attributable_mean']:.0f} % of the effect-attributable "
           f"gap (goal >= 70 %); raw band-level distance {100 * s['held_out_reduction_mean']:.0f} % "
           f"(where fitted {100 * s['fit_reduction_mean']:.0f} %)")
