@@ -53,6 +53,7 @@ except ImportError:  # pragma: no cover - optional speed-up; zlib gives the same
     _crc32 = zlib.crc32
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: metadata.yaml in ~3 ms, not ~30
 _OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
 _OP_CHUNK, _OP_MSG_INDEX, _OP_CHUNK_INDEX, _OP_DATA_END = 0x06, 0x07, 0x08, 0x0F
 _OP_STATISTICS = 0x0B
@@ -978,7 +979,7 @@ def open_bag(path: str | os.PathLike[str]) -> BagSource:
         storage = ""
         if meta_path.exists():
             try:
-                meta = yaml.safe_load(meta_path.read_text()) or {}
+                meta = yaml.load(meta_path.read_text(), Loader=_YAML_LOADER) or {}
                 info = meta.get("rosbag2_bagfile_information", {})
                 hints = _metadata_hints(meta)
                 storage = str(info.get("storage_identifier", ""))
