@@ -233,8 +233,9 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGINT, _stop)
     signal.signal(signal.SIGTERM, _stop)
+    profile = suite.env.get("FASTRTPS_DEFAULT_PROFILES_FILE") or "Fast DDS defaults"
     print(f"comfort-suite: ROS_DOMAIN_ID={suite.domain_id} ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, "
-          f"logs in {suite.log_dir}/")
+          f"DDS profile {profile}, logs in {suite.log_dir}/")
     suite.start()
     done_names = [str(n) for n in opts.get("stop_when_done") or []]
     t0 = time.monotonic()
