@@ -43,8 +43,8 @@ from comfort_nodes.io.imu_cdr import (
     OdometryArrays,
     byte_view,
     decode_imu_buffer,
-    gather_rows,
     decode_odometry_buffer,
+    gather_rows,
 )
 
 try:  # ISA-L's CRC-32 (same polynomial and result as zlib.crc32, ~8x faster on 4 MB chunks)
