@@ -18,7 +18,7 @@ project writer's.
 The CLI is then run as a child process (``comfort-analyze BAG -o OUT -q``: all outputs, tables,
 figures and report.html); its peak RSS is the kernel's ``ru_maxrss`` of that child (``os.wait4``),
 and a psutil sampler (every 0.2 s) records the RSS over time, from which the growth per hour of
-log is fitted over the middle 20-80 % of the run. The bag is in the page cache after writing, so
+log is fitted over 10-60 % of the run (the scan; the output phase is at the end). The bag is in the page cache after writing, so
 the time is CPU-bound, not disk-bound. The bag and outputs are deleted afterwards.
 
 Usage: python benchmarks/bench_bigbag.py [--quick] [--gb SIZE] [--keep]
@@ -242,13 +242,13 @@ def analyze_child(bag: Path, out: Path, extra: tuple[str, ...] = ()) -> dict[str
 
 
 def growth_mb_per_h(samples: list[tuple[float, float]], log_h: float) -> float:
-    """Slope of RSS over the middle 20-80 % of the run, per hour of log (the scan streams the bag at
+    """Slope of RSS over 10-60 % of the run (inside the scan), per hour of log (the scan streams the bag at
     a roughly constant rate, so wall time maps linearly to log time)."""
     if len(samples) < 10:
         return float("nan")
     t = np.array([s[0] for s in samples])
     r = np.array([s[1] for s in samples])
-    m = (t >= 0.2 * t[-1]) & (t <= 0.8 * t[-1])
+    m = (t >= 0.1 * t[-1]) & (t <= 0.6 * t[-1])
     if m.sum() < 5:
         return float("nan")
     slope = np.polyfit(t[m], r[m], 1)[0]  # MB per wall second
@@ -276,7 +276,7 @@ def run(quick: bool, gb: float | None = None, keep: bool = False) -> list[dict]:
                      "ratio": a["peak_mb"] / GOAL_MB, "pass": bool(a["peak_mb"] < GOAL_MB and a["rc"] in (0, 1)),
                      "load": load})
         g = growth_mb_per_h(a["samples"], log_h)
-        rows.append({"figure": "RSS growth during the run, per hour of log (psutil, middle 20-80 %)", "goal": "info",
+        rows.append({"figure": "RSS growth during the scan, per hour of log (psutil, 10-60 % of the run)", "goal": "info",
                      "value": g, "unit": "MB/h", "baseline": None, "ratio": None, "pass": None})
         rows.append({"figure": f"comfort-analyze time on that bag (CPU of the child; load {load:.1f})", "goal": "info",
                      "value": a["cpu_s"], "unit": "s", "baseline": a["wall_s"],
