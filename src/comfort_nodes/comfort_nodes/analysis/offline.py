@@ -856,8 +856,10 @@ class BagAnalyzer:
             ot = np.concatenate([p.t_ns for p in self.odom_parts])
             oc = np.concatenate([p.chainage_m for p in self.odom_parts])
             ov = np.concatenate([p.speed_mps for p in self.odom_parts])
-            order = np.argsort(ot, kind="stable")
-            ot, oc, ov = ot[order], oc[order], ov[order]
+            self.odom_parts = []  # the parts would double the odometry held at the end of a long log
+            if ot.size > 1 and bool((np.diff(ot) < 0).any()):  # sorted already: the stable sort is the identity
+                order = np.argsort(ot, kind="stable")
+                ot, oc, ov = ot[order], oc[order], ov[order]
             step = max(1, ot.size // 5000)
             self.res.odom = {"t_s": (ot[::step] / 1e9).tolist(), "chainage_m": oc[::step].tolist(),
                              "speed_mps": ov[::step].tolist()}
