@@ -63,7 +63,7 @@ def test_live_replay_offline_identical(tmp_path: Path, ros_env: dict[str, str]) 
                  ros_env, tmp_path / "recorder.log")
     sim = _start("track_sim.nodes.sim_node",
                  {"duration_s": DURATION_S, "rate_factor": 5.0, "reliable": True, "qos_depth": DEPTH,
-                  "wait_for_subscribers": 2}, ros_env, tmp_path / "sim.log")
+                  "wait_for_subscribers": 2, "wait_timeout_s": 120.0}, ros_env, tmp_path / "sim.log")
     try:
         assert sim.wait(150) == 0, (tmp_path / "sim.log").read_text()[-2000:]
         time.sleep(2.0)
@@ -103,7 +103,7 @@ def test_live_replay_offline_identical(tmp_path: Path, ros_env: dict[str, str]) 
     replay = _start("comfort_nodes.nodes.monitor_node", {**mon, "output_file": str(tmp_path / "replay.jsonl")},
                     ros_env, tmp_path / "monitor_replay.log")
     player = _start("comfort_nodes.nodes.player_node",
-                    {"bag": str(bag), "qos_depth": DEPTH, "wait_for_subscribers": 1,
+                    {"bag": str(bag), "qos_depth": DEPTH, "wait_for_subscribers": 1, "wait_timeout_s": 120.0,
                      "topics": [*imu_topics, "/train/odom"]}, ros_env, tmp_path / "player.log")
     try:
         assert player.wait(120) == 0, (tmp_path / "player.log").read_text()[-2000:]
@@ -131,11 +131,12 @@ def test_recorder_sigkill_leaves_a_recoverable_bag(tmp_path: Path, ros_env: dict
     rec = _start("comfort_nodes.nodes.recorder_node",
                  {"output_dir": str(tmp_path), "bag_name": "killed", "topics": ["/imu/centre", "/train/odom"]},
                  ros_env, tmp_path / "recorder.log")
-    sim = _start("track_sim.nodes.sim_node", {"duration_s": 120.0, "rate_factor": 2.0, "wait_for_subscribers": 1},
+    sim = _start("track_sim.nodes.sim_node", {"duration_s": 120.0, "rate_factor": 2.0, "wait_for_subscribers": 1,
+                                                  "wait_timeout_s": 120.0},
                  ros_env, tmp_path / "sim.log")
     try:
         bag = tmp_path / "killed"
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 150  # the first batch takes ~5 s idle, a minute at load 15
         while time.monotonic() < deadline and not any(f.stat().st_size > 200_000 for f in bag.glob("*.mcap")):
             time.sleep(0.2)
         time.sleep(2.0)
