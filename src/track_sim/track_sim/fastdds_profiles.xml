@@ -9,7 +9,9 @@
   * SHM: port_queue_capacity 512 -> 8192 descriptors (at 10 kmsg/s: 51 ms -> 0.8 s of backlog
     before a sample is dropped), segment_size 512 KiB -> 8 MiB (the writer's buffers that queued
     descriptors still refer to);
-  * UDPv4: socket buffers 4 MiB (the kernel caps them at net.core.rmem_max / wmem_max).
+  * UDPv4: socket buffers 4 MiB (the kernel caps them at net.core.rmem_max / wmem_max), and only
+    the loopback interface (as rmw_fastrtps' localhost-only mode does), so no locator of another
+    interface is ever announced or sent to.
   Discovery is untouched: rmw_fastrtps applies ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST on top of
   this profile (no multicast metatraffic locators, 127.0.0.1 as the only initial peer).
 -->
@@ -24,6 +26,9 @@
     <transport_descriptor>
       <transport_id>comfort_udp</transport_id>
       <type>UDPv4</type>
+      <interfaceWhiteList>
+        <address>127.0.0.1</address>
+      </interfaceWhiteList>
       <sendBufferSize>4194304</sendBufferSize>
       <receiveBufferSize>4194304</receiveBufferSize>
     </transport_descriptor>
