@@ -172,6 +172,8 @@ def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2
         g, _, _ = fk.rss_growth(samples, (samples[0][0] if samples else 0.0) + warm)
         growth[p.name] = g
     plot_rss(procs, work / "soak_rss.png", warm)
+    (work / "soak_rss.json").write_text(json.dumps(  # the series behind the figure, to locate a creep later
+        {"warmup_s": warm, "rss": {p.name: [[round(t, 1), r] for t, r in p.rss] for p in procs}}))
     live = json.loads((work / "monitor_summary.json").read_text()).get("pipeline", {}) \
         if (work / "monitor_summary.json").exists() else {}
     t0 = time.perf_counter()
