@@ -24,7 +24,7 @@ RESULTS = HERE / "results"
 _CHILD = """
 import importlib.util, json, sys
 spec = importlib.util.spec_from_file_location("bench", sys.argv[1])
-mod = importlib.util.module_from_spec(spec); spec.loader.exec_module(mod)
+mod = importlib.util.module_from_spec(spec); sys.modules["bench"] = mod; spec.loader.exec_module(mod)
 rows = mod.run(quick=sys.argv[2] == "1")
 print("@@ROWS@@" + json.dumps(rows, default=str))
 """
