@@ -12,17 +12,14 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 from collections.abc import Iterable
 from typing import Any
 
-import numpy as np
-
 # sensor_msgs/Imu and std_msgs/String CDR and stamps: track_sim.nodes.imu_msgs (the simulator uses
 # them too; comfort_nodes depends on track_sim, not the reverse), re-exported here
-from track_sim.nodes.imu_msgs import (  # noqa: E402,F401
+from track_sim.nodes.imu_msgs import (  # noqa: F401
     CDR_LE_HEADER,
     decode_imu_batch,
     encode_imu_batch,
@@ -31,25 +28,7 @@ from track_sim.nodes.imu_msgs import (  # noqa: E402,F401
     stamp_to_ns,
     string_cdr,
 )
-
-
-def _plain(value: Any) -> Any:
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return [_plain(v) for v in value.tolist()]
-    if isinstance(value, np.generic):
-        return _plain(value.item())
-    if isinstance(value, float) and not math.isfinite(value):
-        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
-    if hasattr(value, "value") and hasattr(value, "name") and not isinstance(value, (int, float, str)):
-        return value.name  # enums
-    return value
-
+from track_sim.nodes.imu_msgs import plain as _plain
 
 _RECORD: Any = None  # comfort_nodes.analysis.offline.record, imported on first use (False: unavailable)
 

@@ -10,7 +10,10 @@ checked against ``rclpy.serialization`` in ``tests/test_nodes_conversions.py``.
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -132,3 +135,23 @@ def ns_to_stamp(t_ns: int) -> tuple[int, int]:
     """int nanoseconds -> (sec, nanosec) for builtin_interfaces/Time."""
     sec, nsec = divmod(int(t_ns), 1_000_000_000)
     return sec, nsec
+
+
+def plain(value: Any) -> Any:
+    """Dataclasses, dicts, sequences and numpy values as JSON-able Python data (non-finite floats: None,
+    "inf", "-inf"; enums: their name)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, dict):
+        return {str(k): plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return [plain(v) for v in value.tolist()]
+    if isinstance(value, np.generic):
+        return plain(value.item())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if hasattr(value, "value") and hasattr(value, "name") and not isinstance(value, (int, float, str)):
+        return value.name  # enums
+    return value

@@ -229,22 +229,7 @@ def _truth_record(truth: Any) -> Any:
     try:
         from comfort_nodes.nodes.conversions import to_record  # optional: comfort_nodes depends on us
     except ImportError:
-        import dataclasses
-
-        def plain(v: Any) -> Any:
-            if dataclasses.is_dataclass(v) and not isinstance(v, type):
-                return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
-            if isinstance(v, dict):
-                return {str(k): plain(x) for k, x in v.items()}
-            if isinstance(v, (list, tuple)):
-                return [plain(x) for x in v]
-            if isinstance(v, np.ndarray):
-                return plain(v.tolist())
-            if isinstance(v, np.generic):
-                return v.item()
-            if isinstance(v, float) and v != v:
-                return None
-            return v
+        from track_sim.nodes.imu_msgs import plain
 
         rec = plain(truth)
         return dict(rec, type=type(truth).__name__) if isinstance(rec, dict) else rec
