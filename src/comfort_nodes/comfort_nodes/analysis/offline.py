@@ -36,6 +36,7 @@ import numpy.typing as npt
 from scipy.fft import next_fast_len
 from scipy.fft import rfft as sp_rfft
 
+from comfort_nodes.analysis.chainage import StreamingChainage
 from comfort_nodes.analysis.mapping import STANDARD_GRAVITY, Mapping, SensorMap, load_mapping
 from comfort_nodes.analysis.records import RecordStore
 from comfort_nodes.io.bag_reader import BagOpenError, BagSource, ImuBatch, ReadBreak, find_bags, open_bag
@@ -432,7 +433,7 @@ class BagAnalyzer:
                              line=self.mapping.line, sections=list(self.mapping.sections))
         self.topics: dict[str, _Topic] = {}
         self.invalid: list[tuple[str | None, int, int, str]] = []  # (position or None=all, start, end, reason)
-        self.odom_parts: list[OdometryArrays] = []
+        self.chainage = StreamingChainage()  # window/block chainage as they arrive (no whole odometry kept)
         self._odom_backlog: list[OdometryArrays] = []
         self._reported: set[int] = set()
 
@@ -512,7 +513,8 @@ class BagAnalyzer:
             else:
                 tp, arr = item
                 if tp == odom and arr.t_ns.size:
-                    self.odom_parts.append(arr)
+                    self.chainage.push(arr)
+                    self.chainage.update(self.res.windows, self.res.blocks)
                     if self.core is None:
                         self._odom_backlog.append(arr)
                     else:
@@ -812,6 +814,7 @@ class BagAnalyzer:
             else:
                 for r in recs:
                     store.append(r)
+        self.chainage.update(res.windows, res.blocks)
 
     # -- end of bag ----------------------------------------------------------------------------------
     def _finish(self, bag: BagSource) -> None:
@@ -851,27 +854,14 @@ class BagAnalyzer:
             self.res.core_summary = jsonable(self.core.summary())
         except Exception as exc:  # noqa: BLE001
             self.res.core_summary = {"error": f"{type(exc).__name__}: {exc}"}
-        # chainage and speed at each window / block end (events carry the core's chainage)
-        if self.odom_parts:
-            ot = np.concatenate([p.t_ns for p in self.odom_parts])
-            oc = np.concatenate([p.chainage_m for p in self.odom_parts])
-            ov = np.concatenate([p.speed_mps for p in self.odom_parts])
-            self.odom_parts = []  # the parts would double the odometry held at the end of a long log
-            if ot.size > 1 and bool((np.diff(ot) < 0).any()):  # sorted already: the stable sort is the identity
-                order = np.argsort(ot, kind="stable")
-                ot, oc, ov = ot[order], oc[order], ov[order]
-            step = max(1, ot.size // 5000)
-            self.res.odom = {"t_s": (ot[::step] / 1e9).tolist(), "chainage_m": oc[::step].tolist(),
-                             "speed_mps": ov[::step].tolist()}
-            orel = (ot - ot[0]).astype(np.float64)  # relative: float64 of epoch ns would lose 256 ns
-            for store in (self.res.windows, self.res.blocks):
-                if not len(store) or "t_end_ns" not in store.keys() or "chainage_m" in store.keys():
-                    continue
-                e = store.column("t_end_ns")
-                inside = (e >= ot[0]) & (e <= ot[-1])
-                rel = (e - ot[0]).astype(np.float64)
-                store.set_column("chainage_m", np.where(inside, np.interp(rel, orel, oc), np.nan))
-                store.set_column("speed_mps", np.where(inside, np.interp(rel, orel, ov), np.nan))
+        # chainage and speed at each window / block end (events carry the core's chainage): interpolated
+        # over the whole odometry, the same numbers as one np.interp at the end (analysis/chainage.py)
+        try:
+            if self.chainage.n:
+                self.res.odom = self.chainage.trace()
+            self.chainage.finish([self.res.windows, self.res.blocks])
+        finally:
+            self.chainage.close()
         # invalid spans -> every record they touch
         for store in (self.res.windows, self.res.blocks, self.res.events):
             self._mark_store(store)

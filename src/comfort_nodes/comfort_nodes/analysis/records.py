@@ -249,6 +249,16 @@ class RecordStore(Sequence[dict[str, Any]]):
         dt = {"b": np.bool_, "q": np.int64, "d": np.float64}[col.typecode]
         return np.frombuffer(col, dtype=np.int8 if col.typecode == "b" else dt).astype(dt) if self._n else np.empty(0, dt)
 
+    def int_column_since(self, key: str, start: int) -> npt.NDArray[np.int64] | None:
+        """Rows ``start:`` of a plain int64 column (a copy), or None if the column is absent or not int64."""
+        col = self._cols.get(key)
+        if col is None or isinstance(col, _ObjColumn) or col.typecode != "q":
+            return None
+        view = np.frombuffer(col, dtype=np.int64)
+        out = view[start:].copy()
+        del view  # release the buffer export: the array.array must stay resizable
+        return out
+
     def float_column(self, key: str) -> npt.NDArray[np.float64]:
         """Numeric column as float64 with NaN for None / absent."""
         c = self.column(key)
