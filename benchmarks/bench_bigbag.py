@@ -19,9 +19,11 @@ The CLI is then run as a child process (``comfort-analyze BAG -o OUT -q``: all o
 figures and report.html); its peak RSS is the kernel's ``ru_maxrss`` of that child (``os.wait4``),
 and a psutil sampler (every 0.2 s) records the RSS over time, from which the growth per hour of
 log is fitted over 10-60 % of the run (the scan; the output phase is at the end). The bag is in the page cache after writing, so
-the time is CPU-bound, not disk-bound. The bag and outputs are deleted afterwards.
+the time is CPU-bound, not disk-bound. The outputs are deleted afterwards; the bag is kept in a cache
+(``$TMPDIR/bench_bigbag_cache/v1/<size>gb``; ``<size>gb.json`` beside it is written last and marks it complete,
+so a killed write is never reused) unless ``--no-cache``; ``--write-only`` writes the cached bag and stops.
 
-Usage: python benchmarks/bench_bigbag.py [--quick] [--gb SIZE] [--keep]
+Usage: python benchmarks/bench_bigbag.py [--quick] [--gb SIZE] [--keep] [--no-cache] [--write-only]
   full: 10 GB (~92 h of log, several minutes); --quick: 0.5 GB (~4.6 h).
 """
 
@@ -255,13 +257,32 @@ def growth_mb_per_h(samples: list[tuple[float, float]], log_h: float) -> float:
     return float(slope * t[-1] / log_h)
 
 
-def run(quick: bool, gb: float | None = None, keep: bool = False) -> list[dict]:
+CACHE = Path(tempfile.gettempdir()) / "bench_bigbag_cache" / "v1"
+
+
+def cached_bag(size_gb: float, cache: Path = CACHE) -> tuple[Path, dict[str, Any]]:
+    """The ``size_gb`` bag in the cache (written once; ``<size>gb.json`` beside it holds the write's counts)."""
+    bag = cache / f"{size_gb:g}gb"
+    info = cache / f"{size_gb:g}gb.json"
+    if bag.is_dir() and info.exists():
+        return bag, json.loads(info.read_text())
+    cache.mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(bag, ignore_errors=True)  # a bag without its json is an interrupted write
+    w = write_big_bag(bag, int(size_gb * 1e9))
+    info.write_text(json.dumps(w))  # written last: marks the bag complete
+    return bag, w
+
+
+def run(quick: bool, gb: float | None = None, keep: bool = False, cache: bool = True) -> list[dict]:
     size_gb = gb if gb is not None else (0.5 if quick else 10.0)
     work = Path(tempfile.mkdtemp(prefix="bench_bigbag_"))
     rows: list[dict] = []
     try:
-        bag = work / "big"
-        w = write_big_bag(bag, int(size_gb * 1e9))
+        if cache:
+            bag, w = cached_bag(size_gb)
+        else:
+            bag = work / "big"
+            w = write_big_bag(bag, int(size_gb * 1e9))
         log_h = w["log_s"] / 3600.0
         load0 = os.getloadavg()[0]
         a = analyze_child(bag, work / "out")
@@ -305,8 +326,14 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="0.5 GB instead of 10 GB")
     ap.add_argument("--gb", type=float, default=None, help="bag size in GB (overrides --quick)")
     ap.add_argument("--keep", action="store_true", help="keep the bag and outputs (prints the folder)")
+    ap.add_argument("--no-cache", action="store_true", help="write the bag into the work folder (deleted after)")
+    ap.add_argument("--write-only", action="store_true", help="write the cached bag and stop")
     args = ap.parse_args()
-    for r in run(args.quick, args.gb, args.keep):
+    if args.write_only:
+        bag, w = cached_bag(args.gb if args.gb is not None else (0.5 if args.quick else 10.0))
+        print(f"{bag}: {json.dumps(w)}")
+        return
+    for r in run(args.quick, args.gb, args.keep, cache=not args.no_cache):
         v = r["value"]
         print(f"{r['figure']}: {v:.4g} {r['unit']} (goal {r['goal']})  "
               f"{'PASS' if r['pass'] else ('FAIL' if r['pass'] is False else '')}")
