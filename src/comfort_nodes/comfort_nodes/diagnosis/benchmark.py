@@ -8,7 +8,8 @@ user's scenario and is scored on top-1 / top-2 identification, parameter error a
 (on the held-out half of the run and on a check run at another speed).
 
 Definitions: top-1 hit = the first-ranked candidate is one of the hidden effects; top-2 hit = every
-hidden effect is among the first two (a two-effect case needs both).
+hidden effect is among the first two (a two-effect case needs both); named exactly = the set of effects
+the diagnosis names (the best, plus the second when the pair rule accepts it) equals the hidden set.
 
 The model is the reduced-order reference model of :mod:`surrogate` for both truth and user scenario
 (the lead's demo and independent-model checks swap in other models through the backend protocol).
@@ -18,7 +19,7 @@ from __future__ import annotations
 
 import copy
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,7 +66,20 @@ class CaseResult:
     # two-effect cases: share of the remaining band-level distance that effect k, added with its true
     # parameters to the user's model that already has the other effect, removes (oracle; model-form noise stays)
     separability: dict = field(default_factory=dict)
+    pair_tried: list[str] = field(default_factory=list)  # the best pair tried ([] if none passed the fit stage)
+    pair_rule: dict = field(default_factory=dict)  # Diagnosis.pair_rule
     diagnosis: Diagnosis | None = field(default=None, repr=False)
+
+    @property
+    def named_exactly(self) -> bool:
+        """The named set equals the hidden set (no effect missed, none spurious)."""
+        return set(self.identified) == set(self.case.hidden)
+
+    @property
+    def named_exactly_fit_only(self) -> bool:
+        """The same under the earlier pair rule (fitting-part shrink > 15 % alone), for comparison."""
+        named = self.pair_tried or self.identified[:1]
+        return set(named) == set(self.case.hidden)
 
 
 def _hidden(rng: np.random.Generator, key: str, truth: sg.SurrogateScenario, user: sg.SurrogateScenario) -> dict:
@@ -177,7 +191,9 @@ def run_case(case: Case, seed: int, keep: bool = False) -> CaseResult:
     return CaseResult(case, rank, d.identified, top1, top2, perr, held, attributable, fit_red,
                       abs(d.alignment.offset_m - case.offset_m), time.perf_counter() - t0, d.n_sims,
                       [c.key for c in sorted(d.candidates, key=lambda c: -c.signature_score)],
-                      diagnosis=d if keep else None, separability=sep)
+                      diagnosis=d if keep else None, separability=sep,
+                      pair_tried=d.pair.key.split("+") if d.pair is not None and d.identified else [],
+                      pair_rule=d.pair_rule)
 
 
 def _effect_off(oracle: sg.SurrogateScenario, key: str, user: sg.SurrogateScenario) -> None:
@@ -244,14 +260,20 @@ def param_error(key: str, true: dict, fitted: dict) -> float:
 
 def run_benchmark(k: int = 50, seed: int = 0, progress: Callable[[CaseResult], None] | None = None,
                   duration_s: float = 40.0) -> dict:
+    return summarise(run_cases(range(k), seed, progress, duration_s))
+
+
+def run_cases(indices: Iterable[int], seed: int = 0, progress: Callable[[CaseResult], None] | None = None,
+              duration_s: float = 40.0) -> list[CaseResult]:
+    """The cases ``indices`` of the benchmark (a shard of it; :func:`summarise` merges shards)."""
     results = []
-    for i in range(k):
+    for i in indices:
         case = make_case(i, seed, duration_s=duration_s)
         r = run_case(case, seed)
         results.append(r)
         if progress:
             progress(r)
-    return summarise(results)
+    return results
 
 
 def summarise(results: list[CaseResult]) -> dict:
@@ -279,6 +301,11 @@ def summarise(results: list[CaseResult]) -> dict:
         "top2": float(np.mean([r.top2 for r in results])) if results else 0.0,
         "top2_separable": float(np.mean([r.top2 for r in separable])) if separable else float("nan"),
         "k_separable": len(separable),
+        "named_exactly": float(np.mean([r.named_exactly for r in results])) if results else 0.0,
+        "named_exactly_fit_only": float(np.mean([r.named_exactly_fit_only for r in results])) if results else 0.0,
+        "spurious_second": sum(len(r.case.hidden) == 1 and len(r.identified) == 2 for r in results),
+        "missed_second": sum(len(r.case.hidden) == 2 and len(r.identified) < 2 for r in results),
+        "k_single": sum(len(r.case.hidden) == 1 for r in results),
         "held_out_reduction_mean": float(np.mean(held)) if held else float("nan"),
         "held_out_attributable_mean": float(np.mean(attr)) if attr else float("nan"),
         "fit_reduction_mean": float(np.mean([r.fit_reduction for r in results if r.top1])) if held else float("nan"),
@@ -291,7 +318,7 @@ def summarise(results: list[CaseResult]) -> dict:
                    "top2": r.top2, "held_out_reduction": r.held_out_reduction,
                    "held_out_attributable": r.held_out_attributable, "param_error": r.param_error,
                    "speed_mps": r.case.speed_mps, "check_speed_mps": r.case.check_speed_mps,
-                   "separability": r.separability}
+                   "separability": r.separability, "pair_tried": r.pair_tried, "pair_rule": r.pair_rule}
                   for r in results],
     }
 

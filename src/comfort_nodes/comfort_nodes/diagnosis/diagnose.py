@@ -61,12 +61,16 @@ class Diagnosis:
     n_sims: int = 0
     wheel_radius_m: float = 0.46
     runner_up: list[dict] = field(default_factory=list)  # the conditional (given the best) stage, per candidate
+    pair: CandidateResult | None = None  # the best pair tried (named or not); ``combination`` when named
+    pair_rule: dict = field(default_factory=dict)  # the pair rule's evidence (see :func:`pair_evidence`)
 
     @property
     def ranking(self) -> list[str]:
         """Effect keys, most likely first: the named effects (best, then its partner when the pair
         helps), then the other candidates by score."""
         named = self.identified
+        if named and self.pair is not None and self.combination is None:
+            named = named + [k for k in self.pair.key.split("+") if k not in named]  # the runner-up, not named
         return named + [c.key for c in self.candidates if c.key not in named]
 
     @property
@@ -87,6 +91,71 @@ SCALE_PARAMS = {"suspension": ("k_scale", "c_scale"), "payload": ("mass_scale",)
                 "track_stiffness": ("scale",)}
 
 
+PAIR_FIT_SHRINK = 0.15  # the second effect removes > 15 % of the distance left by the first, where fitted
+PAIR_HELD_SHRINK = 0.0  # ... and some of it on *every* held-out part (holdout.py: negative anywhere = overfitted)
+
+
+def noise_floor_density(ctx: Context) -> float:
+    """Upper bound of the user's model's sensor noise floor, (m/s²)/√Hz: the square root of the median
+    one-sided PSD of the simulated run in the top octave below min(100 Hz, 0.45 fs), over positions and
+    axes (vibration there only raises it)."""
+    top = min(100.0, 0.45 * ctx.meas.fs_hz)
+    sel = (ctx.f >= top * 0.5) & (ctx.f <= top)
+    vals = [float(np.median(ctx.sp_b.psd[p][sel, k])) for p in ctx.positions for k in range(3)]
+    return float(np.sqrt(max(float(np.median(vals)), 1e-30))) if vals else 0.0
+
+
+def scale_change(key: str, params: dict, floor_density: float) -> float | None:
+    """|log| of the largest relative change a fitted effect makes to a quantity the user's model already
+    has (a stiffness, damping, mass or conicity scale; for sensor noise the model's noise floor, raised
+    to sqrt(floor² + d²)); None for effects the model does not have at all (a polygon, a flat, a missing
+    wave band or mode, a high-pass, a misalignment)."""
+    names = SCALE_PARAMS.get(key)
+    if names:
+        return max(abs(float(np.log(float(params.get(n, 1.0))))) for n in names)
+    if key == "sensor_noise" and floor_density > 0:
+        d = float(params.get("density_mps2_rthz", 0.0))
+        return float(0.5 * np.log1p((d / floor_density) ** 2))
+    return None
+
+
+def pair_evidence(best: CandidateResult, pair: CandidateResult, residual_shrink: float, floor_density: float,
+                  pair_tolerance: float) -> dict:
+    """The pair rule (issue 7): name the second effect only when all three hold.
+
+    1. Where fitted, it removes > PAIR_FIT_SHRINK of the distance the first effect leaves.
+    2. It carries over: on *every* held-out part (the held-out chainage and each check run at another
+       speed) adding it to the first effect shrinks the distance the first one leaves there (by more
+       than PAIR_HELD_SHRINK; holdout.py's overfitted criterion, 'negative anywhere', applied to the added
+       effect). An unmodelled effect is on the whole route and at every speed. (Measured: this alone does
+       not reject model-form absorbers, which are on the whole route too: seed 1 spurious suspension and
+       noise-floor pairs kept 21-41 % on held-out parts; rule 3 does.)
+    3. It is beyond model-form uncertainty: when it only rescales something the user's model has (secondary
+       suspension, car-body mass, conicity, track stiffness, the sensor noise floor), the fitted change
+       exceeds ``pair_tolerance``. Once the first effect is fitted the residual is mostly model-form
+       noise, and one effective scale absorbs the errors of several parameters: a bounce frequency goes
+       with k/m, and two parameters each known to ±15 % put k/m anywhere in 0.85/1.15 .. 1.15/0.85 =
+       0.74 .. 1.35, hence ±35 %. (The first effect is ranked with the softer ``param_tolerance``
+       prior; it is the one the gap is mostly made of.)
+    """
+    parts = []
+    if best.held_out and pair.held_out:
+        for pb, pp in zip(best.held_out["parts"], pair.held_out["parts"], strict=True):
+            db, dp = float(pb["after"]["band_db"]), float(pp["after"]["band_db"])
+            parts.append({"part": pb["part"], "best_db": db, "pair_db": dp,
+                          "shrink": (db - dp) / db if db > 0 else 0.0})
+    second = pair.key.split("+")[1]
+    held_min = min((p["shrink"] for p in parts), default=float("nan"))
+    change = scale_change(second, pair.params.get(second, {}), floor_density)
+    fit_ok = bool(residual_shrink > PAIR_FIT_SHRINK)
+    held_ok = bool(parts) and held_min > PAIR_HELD_SHRINK
+    beyond = change is None or change > float(np.log1p(pair_tolerance))
+    return {"second": second, "fit_shrink": float(residual_shrink), "held_out": parts,
+            "held_out_min_shrink": float(held_min), "scale_change": change,
+            "fit_ok": fit_ok, "held_out_ok": held_ok, "beyond_tolerance": beyond,
+            "named": bool(fit_ok and held_ok and beyond)}
+
+
 def tolerance_factor(key: str, params: dict, tolerance: float) -> float:
     """Down-weight a parameter-scaling candidate whose fitted change lies within the model's parameter
     tolerance (a ±15 % stiffness or mass error is ordinary model uncertainty, not an unmodelled effect)."""
@@ -99,7 +168,7 @@ def tolerance_factor(key: str, params: dict, tolerance: float) -> float:
 
 def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None = None, fit_fraction: float = 0.5,
              max_lag_m: float = 100.0, keys: tuple[str, ...] | None = None, min_signature: float = 0.08,
-             param_tolerance: float = 0.2, runner_up_signature: float = 0.15,
+             param_tolerance: float = 0.2, runner_up_signature: float = 0.15, pair_tolerance: float = 0.35,
              progress: Callable[[str], None] | None = None) -> Diagnosis:
     say = progress or (lambda s: None)
     n0 = getattr(backend, "n_sims", 0)
@@ -142,6 +211,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
                                        fr.sim))
     results.sort(key=lambda r: -r.score)
     combo = None
+    pair_red2 = 0.0
     runner_up: list[dict] = []
     if len(results) >= 2 and results[0].score > 0.02 and results[0].sim is not None:
         best = results[0]
@@ -165,7 +235,8 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
                               "score": _score(red2, ev.score) * tol, "params": _clean(fr.params)})
             if tol < 0.5:
                 continue
-            if red2 > 0.15 and (top is None or _score(red2, ev.score) > top.score):
+            if red2 > PAIR_FIT_SHRINK and (top is None or _score(red2, ev.score) > top.score):
+                pair_red2 = float(red2)
                 red_tot = (ctx.d0 - fr.distance_db) / ctx.d0
                 top = CandidateResult(f"{best.key}+{r.key}", f"{best.title} + {r.title}", "combination",
                                       round(ev.score, 4), ev.for_, ev.against,
@@ -180,7 +251,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
         order = {k: i for i, k in enumerate([best.key, *cond])}
         results.sort(key=lambda r: (order.get(r.key, len(order)), -residual_sig.get(r.key, 0.0), -r.score))
     say("held-out check")
-    for r in [*results[:3], *([combo] if combo else [])]:
+    for r in [*results[:3], *([combo] if combo else [])]:  # combo: the pair tried, named below or not
         if r.sim is None:
             continue
         edits = r.params if r.kind == "combination" else {r.key: r.params}
@@ -188,10 +259,14 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
         after["reduction"] = reduction(before, after)
         r.measures_after = after
         r.held_out = held_out(backend, edits, meas, base, hold_mask, r.sim, r.fit_reduction, check_runs)
+    pair, rule = combo, {}
+    if pair is not None:
+        rule = pair_evidence(results[0], pair, pair_red2, noise_floor_density(ctx), pair_tolerance)
+        combo = pair if rule["named"] else None
     sig = speed_signature([(meas, base), *[(c.rec, c.base) for c in check_runs]], backend.wheel_radius_m)
     return Diagnosis(meas, base, al, x0, bands, sections, events, before, results, combo, sig, check_runs,
                      getattr(backend, "name", "backend"), getattr(backend, "n_sims", 0) - n0, backend.wheel_radius_m,
-                     runner_up)
+                     runner_up, pair, rule)
 
 
 def _clean(params: dict) -> dict:
