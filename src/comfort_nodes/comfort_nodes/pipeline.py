@@ -27,6 +27,15 @@ exception is :class:`NvaBlock`, which needs the P, A and D blocks of the same in
 do not depend on the split, but which push returns it depends on how the three streams are
 interleaved. Chainage of an event is interpolated from the odometry received before the event
 is released (linear extrapolation past the last point).
+
+Holding and prefetch: a push whose samples do not complete the current segment only holds them;
+the push that completes it filters everything held. :meth:`ComfortPipeline.prefetch` (or
+``push(..., hold=False)``) filters the held samples earlier, e.g. while a live caller waits for the
+next message burst, so the completing push filters only its own samples (the critical path from
+a window's last sample to its value). Prefetching changes no output, no order and not which push
+returns an output: the return points are counted from the previous return, outputs completed by
+prefetched samples (at a time fault) and the release of discrete events wait for that push
+(tests/test_pipeline_prefetch.py).
 """
 
 from __future__ import annotations
@@ -633,9 +642,21 @@ class _Channel:
         self.pending: list[_Pending] = []
         self.odo = _Odometry()
         self.stats = {i: EventStatistics(r.key, tuple(cfg.event_levels_mps2)) for i, r in self.rules}
+        # message holding (ComfortPipeline.push): samples not yet filtered, and the bookkeeping that
+        # makes prefetching (filtering held samples early) invisible in the outputs
         self.hold_t: list[np.ndarray] = []
         self.hold_a: list[np.ndarray] = []
         self.hold_n = 0
+        self.since_n = 0
+        """Samples pushed since the last push that returned (held + prefetched)."""
+        self.room = self.g
+        """Samples that push must receive, counted from the last returning push, before it returns:
+        g minus the incomplete segment's samples at that push (fixed until the next return, so
+        prefetching, which fills the segment, does not move the return points)."""
+        self.early: list[tuple[int, int, int, Any]] = []
+        """Raw outputs of prefetches (cut segments/windows at a time fault), returned by the next return."""
+        self.unreleased = False
+        """Prefetched samples whose event release (``_release``) still has to run at the next return."""
 
     def take_held(self) -> tuple[np.ndarray, np.ndarray]:
         """The samples held back so far, as one block."""
@@ -685,7 +706,10 @@ class _Channel:
                 out[ax][a:b] = g.remove(xa[ax, a:b][:, None])[:, 0]
         return out
 
-    def push(self, t: np.ndarray, acc: np.ndarray) -> list[tuple[int, int, int, Any]]:
+    def push(self, t: np.ndarray, acc: np.ndarray, release: bool = True) -> list[tuple[int, int, int, Any]]:
+        """Process a block; ``release=False`` (prefetch) leaves pending events unreleased: the next
+        call with ``release=True`` (or :meth:`release_now`) releases them with the same sample count
+        as one call over both blocks would."""
         n = t.shape[0]
         out: list[tuple[int, int, int, Any]] = []
         if n == 0:
@@ -726,7 +750,7 @@ class _Channel:
         if self.psd is not None:
             self.psd.push(xa[1:], flags)
         if self.rules:
-            self._events(t, xa, yw, chk.restart, chk.usable, i0, cuts, out)
+            self._events(t, xa, yw, chk.restart, chk.usable, i0, cuts, out, release)
         self.n += n
         prev = int(t[0]) if self.t_last is None else self.t_last
         span = int(t[-1]) - prev
@@ -811,7 +835,7 @@ class _Channel:
                         flag_names(b.flags))
 
     def _events(self, t: np.ndarray, xa: np.ndarray, yw: np.ndarray, restart: np.ndarray, usable: np.ndarray,
-                i0: int, cuts: np.ndarray, out: list[tuple[int, int, int, Any]]) -> None:
+                i0: int, cuts: np.ndarray, out: list[tuple[int, int, int, Any]], release: bool = True) -> None:
         assert self.pde is not None
         raw = self._raw(xa, restart, usable) if self.need_raw else {}
         self.pde.push(xa[1] if usable.all() else np.where(usable, xa[1], np.nan))
@@ -833,7 +857,34 @@ class _Channel:
             for p in peaks:
                 rel = max(p.i_close, self.pde.release_index(p.i_peak)) if r.axis == "y" else p.i_close
                 self.pending.append(_Pending(i, p, rel))
-        self._release(i0 + t.shape[0], out)
+        if release:
+            self._release(i0 + t.shape[0], out)
+
+    def release_now(self, out: list[tuple[int, int, int, Any]]) -> None:
+        """The event release that the last (prefetching) push skipped, at the samples seen so far."""
+        if self.pde is not None:
+            self._release(self.n, out)
+
+    def prefetch(self) -> int:
+        """Filter the held samples now (outputs kept for the next return); number of samples."""
+        n = self.hold_n
+        if n:
+            self.early += self.push(*self.take_held(), release=False)
+            self.unreleased = True
+        return n
+
+    def complete(self) -> list[tuple[int, int, int, Any]]:
+        """Everything a return of ComfortPipeline.push delivers: the prefetched outputs, the held
+        samples processed, the skipped event release; then the next return point is fixed."""
+        raw, self.early = self.early, []
+        if self.hold_n:
+            raw += self.push(*self.take_held())
+        elif self.unreleased:
+            self.release_now(raw)
+        self.unreleased = False
+        self.since_n = 0
+        self.room = self.g - self.segs.pending_samples
+        return raw
 
     def _release(self, n_seen: int, out: list[tuple[int, int, int, Any]], final: bool = False) -> None:
         assert self.pde is not None
@@ -891,12 +942,17 @@ class ComfortPipeline:
         self._odo.push(np.atleast_1d(np.asarray(t_ns)), np.atleast_1d(np.asarray(chainage_m)))
 
     def push(self, position: str, t_ns: ArrayLike, acc_mps2: ArrayLike, kind: str = "P",
-             chainage_m: ArrayLike | None = None) -> list[Output]:
+             chainage_m: ArrayLike | None = None, hold: bool = True) -> list[Output]:
         """Add samples of one IMU channel; return the outputs they complete, in a fixed order.
 
         ``t_ns`` (n,) int nanoseconds; ``acc_mps2`` (n, 3) x, y, z specific force in m/s² (gravity
         included, REP 145); ``kind`` "P" floor, "A" seat pan, "D" backrest; optional per-sample
         ``chainage_m`` (n,) for this position (else the train odometry is used).
+
+        Samples that do not complete the current segment are held (the call costs a list append).
+        ``hold=False`` filters them at once instead (:meth:`prefetch`), so that the push completing
+        the segment has only its own samples left to filter; that changes neither the outputs nor
+        which push returns them.
         """
         if kind not in KINDS:
             raise ValueError(f"push({position!r}): kind={kind!r} not one of {KINDS}")
@@ -918,19 +974,45 @@ class ComfortPipeline:
         # Small messages are held until they complete the current segment: every output (window,
         # block, issue) completes on a segment boundary, so nothing is published later, and the
         # per-message cost drops to a list append. (Events are released at the next boundary.)
+        # (The return points are counted from the last return, ``room``: prefetching fills the
+        # segment early but moves no return point, so the outputs of each push stay the same.)
         ch.hold_t.append(t)
         ch.hold_a.append(acc)
         ch.hold_n += t.shape[0]
-        if ch.hold_n < ch.g - ch.segs.pending_samples:
+        ch.since_n += t.shape[0]
+        if ch.since_n < ch.room:
+            if not hold:
+                ch.prefetch()
             return []
-        return self._finish(ch, ch.push(*ch.take_held()))
+        return self._finish(ch, ch.complete())
+
+    def prefetch(self, position: str | None = None, kind: str | None = None) -> int:
+        """Filter the samples held for ``position``/``kind`` (every channel when None) now, e.g. while
+        the caller is idle between message bursts; returns the number of samples filtered.
+
+        Weighting, checks, segment sums, running RMS, PSD and event detection are split-invariant
+        (module docstring), so filtering held samples early gives bit-identical values; what they
+        complete (outputs at a time fault inside them) and the release of discrete events wait for
+        the push that would have returned them without the prefetch, so the outputs of every push,
+        their order and :meth:`flush` are unchanged. Only a :meth:`summary` taken between a prefetch
+        and that push already counts the prefetched samples (run totals, MTVV, sample counts).
+        """
+        n = 0
+        for (pos, k), ch in self._ch.items():
+            if (position is None or pos == position) and (kind is None or k == kind):
+                n += ch.prefetch()
+        return n
+
+    def held_samples(self, position: str, kind: str = "P") -> int:
+        """Samples of a channel held back, not yet filtered (0 for an unknown channel)."""
+        ch = self._ch.get((position, kind))
+        return ch.hold_n if ch is not None else 0
 
     def flush(self) -> list[Output]:
         """End of data: close discrete events still open (partial windows are not emitted)."""
         out: list[Output] = []
         for ch in self._ch.values():
-            raw = ch.push(*ch.take_held()) if ch.hold_n else []
-            out.extend(self._finish(ch, raw + ch.flush()))
+            out.extend(self._finish(ch, ch.complete() + ch.flush()))
         return out
 
     def _finish(self, ch: _Channel, raw: list[tuple[int, int, int, Any]]) -> list[Output]:
