@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .sensors.imu import ALLOWED_RATES_HZ, ImuConfig, ImuModel, timestamps_ns
+from .sensors.imu import ALLOWED_RATES_HZ, ImuConfig, ImuModel, TimestampStream
 from .sensors.positions import DEFAULT_POSITIONS, SensorPosition, from_spec
 from .vehicle.freq_solver import ModalSystem, Outputs, solve_periodic
 from .vehicle.lateral import check_stable
@@ -47,6 +47,9 @@ from .vehicle.presets import get_preset
 from .vehicle.time_solver import solve_linear, solve_nonlinear
 
 SOLVERS = ("frequency", "time", "time_nonlinear")
+#: build the run's irregularity as one whole-route array (the former behaviour, memory O(route)) instead of
+#: tiles (O(segment)); only for tests that compare the two
+_WHOLE_ROUTE = False
 GEOMETRY_EXTENSION_DEFAULTS: dict[str, Any] = {"cutoff_m": 35.0, "lambda_max_m": 300.0, "identical_rails": True}
 NL_SUBSTEPS = 8   # nonlinear contact steps per solver sample (512 Hz x 8 = 4096 Hz)
 EFFECTS = ("flexible_modes", "polygon", "irregularity", "lateral", "vertical", "quasi_static")
@@ -482,9 +485,15 @@ def _outputs(model: VehicleModel, positions: list[SensorPosition]) -> Outputs:
 
 
 class _Excitation:
-    """Rail inputs under each wheel at the wheel's own chainage (seed 000 'moving irregularity')."""
+    """Rail inputs under each wheel at the wheel's own chainage (seed 000 'moving irregularity').
 
-    def __init__(self, scen: Scenario, params: VehicleParams, model: VehicleModel) -> None:
+    The irregularity is the run's whole-route realisation (from ``s_lo`` over ``length``, on the
+    ``dx`` grid), read by tiles (``track.stream``): memory O(solver segment), not O(route).
+    ``whole_route=True`` builds the whole array at once (the former behaviour; tests compare the two).
+    """
+
+    def __init__(self, scen: Scenario, params: VehicleParams, model: VehicleModel,
+                 whole_route: bool = False) -> None:
         self.scen = scen
         self.model = model
         self.r0 = params.geometry.wheel_radius_m
@@ -496,6 +505,13 @@ class _Excitation:
         self.s_lo = s_first - margin
         length = s_last - s_first + 2 * margin
         self.irr = None
+        self.track = None
+        self.x_wheel = (float(np.min(model.wheel_x_m)), float(np.max(model.wheel_x_m)))
+        if not whole_route:
+            # a solver segment's inputs span (segment + 2 pad + 1 sample) of train time plus the wheelbase
+            need_m = (scen.segment_s + 2 * scen.pad_s + 1.0) * vmax + params.geometry.carbody_length_m + 10.0
+            self.track = self._tiles(scen, vmax, self.s_lo, length, need_m)
+            return
         route = scen.load_route()
         if route is not None and (route.spectrum is not None or route.measured_csv is not None):
             if scen.effects.get("irregularity", True) and scen.irregularity_scale > 0:
@@ -522,15 +538,19 @@ class _Excitation:
         """(16, N): vertical (rail top minus wheel radial deviation) and lateral per wheel."""
         u = np.zeros((16, len(s_centre)))
         k = self.scen.irregularity_scale
+        irr = self.irr
+        if self.track is not None and len(s_centre):
+            irr = self.track.window_m(float(np.min(s_centre)) + self.x_wheel[0],
+                                      float(np.max(s_centre)) + self.x_wheel[1])
         for i in range(8):
             s = s_centre + self.model.wheel_x_m[i]
             left = i % 2 == 0
-            if self.irr is not None:
-                c = self.irr.chainage_m
+            if irr is not None:
+                c = irr.chainage_m
                 if self.scen.effects.get("vertical", True):
-                    u[i] = k * np.interp(s, c, self.irr.z_left_m if left else self.irr.z_right_m)
+                    u[i] = k * np.interp(s, c, irr.z_left_m if left else irr.z_right_m)
                 if self.scen.effects.get("lateral", True):
-                    u[8 + i] = k * np.interp(s, c, self.irr.y_left_m if left else self.irr.y_right_m)
+                    u[8 + i] = k * np.interp(s, c, irr.y_left_m if left else irr.y_right_m)
             if self.scen.effects.get("polygon", True) and self.wc is not None:
                 # H3's out-of-roundness (polygons, roughness, flats by rigid contact), added to the rail
                 u[i] += self.wc.get(i // 2, "left" if left else "right").profile_along_track(s, self.r0)
@@ -541,6 +561,57 @@ class _Excitation:
                         # r = R - A sin(n(beta + beta0)): a smaller radius lowers the wheel centre
                         u[i] -= w.amplitude_m * np.sin(w.order * (beta + w.phase_rad))
         return u
+
+
+    @staticmethod
+    def _tiles(scen: Scenario, vmax: float, s_lo: float, length: float, need_m: float) -> Any:
+        """``track.stream.TileCache`` of the same whole-route irregularity the ``whole_route`` branch of
+        ``__init__`` builds (same grid, span, seed, filters), or None when the run has none."""
+        from .track import IrregularitySpec, stream
+        from .track.measured import recording_car_sos
+
+        def span_dx(k0: int, k1: int, dx: float) -> float:   # RailIrregularity.dx_m of the whole span
+            return float(((k1 - 1) * dx - k0 * dx) / (k1 - k0 - 1))
+
+        stage: Any = None
+        if not (scen.effects.get("irregularity", True) and scen.irregularity_scale > 0):
+            return None
+        route = scen.load_route()
+        if route is not None and (route.spectrum is not None or route.measured_csv is not None):
+            dx = route.dx_m
+            a, b = max(s_lo, route.start_m), min(s_lo + length, route.end_m)
+            a = np.ceil(a / dx - 1e-9) * dx                       # as Route.irregularity
+            if route.measured_csv is not None:                    # the file is in memory anyway
+                irr = route.measured().irregularity.slice(a, b)
+                stage = stream.ArrayStage(irr, dx, int(round(irr.chainage_m[0] / dx)))
+                sdx = irr.dx_m
+            else:
+                k0 = int(round(a / dx))
+                n = int(np.ceil((b - a) / dx - 1e-9))
+                stage = stream.SpectrumStage(route.spectrum, dx, route.seed, k0, k0 + n)
+                sdx = span_dx(stage.k0, stage.k1, dx)
+            if route.recording_car_cutoff_m is not None:
+                stage = stream.ZeroPhaseSosStage(stage, recording_car_sos(sdx, route.recording_car_cutoff_m))
+        elif scen.irregularity is not None:
+            spec = IrregularitySpec.from_dict(dict(scen.irregularity), where="irregularity")
+            dx = min(0.25, vmax / scen.fs_solver_hz)
+            dx = 0.25 if dx >= 0.25 else 0.25 / int(np.ceil(0.25 / dx))
+            k0 = int(round(np.floor(s_lo / dx) * dx / dx))
+            stage = stream.SpectrumStage(spec, dx, scen.seed, k0, k0 + int(np.ceil(length / dx - 1e-9)))
+            sdx = span_dx(stage.k0, stage.k1, dx)
+            if scen.geometry_filter_m:
+                stage = stream.ZeroPhaseSosStage(stage, recording_car_sos(sdx, float(scen.geometry_filter_m)))
+            elif scen.geometry_extension is not None:
+                ext = scen.extension()
+                filt = stream.ZeroPhaseSosStage(stage, recording_car_sos(sdx, float(ext["cutoff_m"])))
+                stage = stream.ExtensionStage(filt, spec, cutoff_wavelength_m=float(ext["cutoff_m"]),
+                                              lambda_max_m=float(ext["lambda_max_m"]), seed=scen.seed + 100_003,
+                                              identical_rails=bool(ext["identical_rails"]))
+        if stage is None:
+            return None
+        # tiles of at least half a segment's need: any segment's window then spans <= 3 tiles
+        tile_n = max(stream.DEFAULT_TILE_N, int(np.ceil(need_m / stage.dx_m / 2)) + 4)
+        return stream.TileCache(stage, tile_n=tile_n, keep=3)
 
 
 def quasi_static_body(alignment: Any, s_centre: np.ndarray, speed_mps: float | np.ndarray,
@@ -580,7 +651,7 @@ def simulate_chunks(scenario: Scenario, chunk_s: float = 1.0, progress: bool = F
     systems: dict[float, ModalSystem] = {}
     positions = [from_spec(p, params) for p in scen.positions]
     outs = _outputs(model, positions)
-    exc = _Excitation(scen, params, model)
+    exc = _Excitation(scen, params, model, whole_route=_WHOLE_ROUTE)
     alignment = scen.design_alignment()
     fs = scen.fs_solver_hz
     n_total = int(round(scen.duration_s * fs))
@@ -589,7 +660,7 @@ def simulate_chunks(scenario: Scenario, chunk_s: float = 1.0, progress: bool = F
     imus = {p.name: ImuModel(scen.imu, fs, np.random.default_rng([scen.seed, 7, j]))
             for j, p in enumerate(positions)}
     stamp_rng = np.random.default_rng([scen.seed, 11])
-    t_out_ns = timestamps_ns(0, n_out_total, scen.imu.fs_hz, scen.imu.timestamp_jitter_ns, stamp_rng)
+    stamps = TimestampStream(0, n_out_total, scen.imu.fs_hz, scen.imu.timestamp_jitter_ns, stamp_rng)
     seg = int(round(scen.segment_s * fs))
     pad = int(round(scen.pad_s * fs))
     x_state = None
@@ -671,7 +742,8 @@ def simulate_chunks(scenario: Scenario, chunk_s: float = 1.0, progress: bool = F
         if scen.truth:
             truth = {"vertical_m": u_keep[:8, ::q], "lateral_m": u_keep[8:, ::q]}
         s_out = scen.chainage_at_time(k_out / scen.imu.fs_hz)
-        res = SimulationResult(t_out_ns[k_out], imu_out, scen.speed_at_chainage(s_out), s_out, truth, scen)
+        res = SimulationResult(stamps.take(out_done, out_done + m), imu_out, scen.speed_at_chainage(s_out), s_out,
+                               truth, scen)
         out_done += m
         buf.append(res)
         buffered += m

@@ -171,3 +171,28 @@ def timestamps_ns(t0_ns: int, n: int, fs_hz: float, jitter_ns: float, rng: np.ra
         j = np.clip(rng.standard_normal(n) * jitter_ns, -0.45e9 / fs_hz, 0.45e9 / fs_hz)
         t = t + np.round(j).astype(np.int64)
     return t
+
+
+class TimestampStream:
+    """:func:`timestamps_ns` of ``n`` stamps handed out in consecutive pieces (memory O(piece)).
+
+    The nominal stamps are elementwise, and the jitter is drawn from ``rng`` piece by piece, which gives
+    the same numbers as one draw of ``n`` (numpy Generator streams do not depend on the call sizes), so
+    ``concatenate(take(...))`` equals ``timestamps_ns(t0_ns, n, fs_hz, jitter_ns, rng)`` bit for bit.
+    """
+
+    def __init__(self, t0_ns: int, n: int, fs_hz: float, jitter_ns: float, rng: np.random.Generator) -> None:
+        self.t0_ns, self.n, self.fs_hz, self.jitter_ns, self.rng = t0_ns, n, fs_hz, jitter_ns, rng
+        self.next = 0
+
+    def take(self, k0: int, k1: int) -> np.ndarray:
+        """Stamps of samples k0..k1-1; pieces must be requested in order (k0 = the previous k1)."""
+        if k0 != self.next or not k0 <= k1 <= self.n:
+            raise ValueError(f"TimestampStream.take({k0}, {k1}): expected k0 = {self.next}, k1 <= {self.n}")
+        self.next = k1
+        t = self.t0_ns + np.round(np.arange(k0, k1) * 1e9 / self.fs_hz).astype(np.int64)
+        if self.jitter_ns > 0:
+            j = np.clip(self.rng.standard_normal(k1 - k0) * self.jitter_ns, -0.45e9 / self.fs_hz,
+                        0.45e9 / self.fs_hz)
+            t = t + np.round(j).astype(np.int64)
+        return t

@@ -169,13 +169,19 @@ def recording_car_filter(irr: RailIrregularity, cutoff_wavelength_m: float = 35.
     ``zero_phase=True``: forward-backward filtering, ``|H|² = [1 + (f_p/f)^(2n)]^-2`` with f_p chosen
     so that |H(1/cutoff)|² = 1/2. ``zero_phase=False``: one causal pass, ``|H|² = 1/(1 + (f_c/f)^(2n))``.
     """
-    dx = irr.dx_m
+    return _apply(irr, recording_car_sos(irr.dx_m, cutoff_wavelength_m, order=order, zero_phase=zero_phase),
+                  zero_phase)
+
+
+def recording_car_sos(dx_m: float, cutoff_wavelength_m: float = 35.0, *, order: int = 4,
+                      zero_phase: bool = True) -> NDArray[np.float64]:
+    """Second-order sections of :func:`recording_car_filter`'s Butterworth high-pass on a ``dx_m`` grid
+    (also used by ``track.stream`` to filter a route tile by tile)."""
     f_c = 1.0 / cutoff_wavelength_m
-    if not (0 < f_c < 0.5 / dx):
-        raise ValueError(f"recording_car_filter: cutoff {cutoff_wavelength_m} m not above Nyquist {2 * dx} m")
-    sos = signal.butter(order, _per_pass_cutoff(f_c, order, zero_phase, True), "highpass", fs=1.0 / dx,
-                        output="sos")
-    return _apply(irr, sos, zero_phase)
+    if not (0 < f_c < 0.5 / dx_m):
+        raise ValueError(f"recording_car_filter: cutoff {cutoff_wavelength_m} m not above Nyquist {2 * dx_m} m")
+    return np.asarray(signal.butter(order, _per_pass_cutoff(f_c, order, zero_phase, True), "highpass",
+                                    fs=1.0 / dx_m, output="sos"), dtype=float)
 
 
 def recording_car_response(f_cyc_per_m: NDArray[np.float64], cutoff_wavelength_m: float = 35.0, *,
