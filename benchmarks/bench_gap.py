@@ -16,6 +16,8 @@ Sharded (the same cases, in parallel processes, merged afterwards):
     python benchmarks/bench_gap.py -K 50 --shard 1/2 --save B.pkl
     python benchmarks/bench_gap.py --independent --save C.pkl
     python benchmarks/bench_gap.py --merge A.pkl B.pkl C.pkl [--json OUT.json]
+
+A shard's file is rewritten after every case, so shards stopped early merge into the cases done.
 """
 
 from __future__ import annotations
@@ -155,8 +157,16 @@ def main() -> int:
             out["independent"] = _independent(a.quick, a.seed, True)
         else:
             i, n = (int(x) for x in a.shard.split("/"))
-            out["blind"] = run_cases(range(i, k, n), a.seed, _progress(len(range(i, k, n)), True),
-                                     30.0 if a.quick else 40.0)
+            prog = _progress(len(range(i, k, n)), True)
+            out["blind"] = []
+
+            def save(r) -> None:  # noqa: ANN001  (after every case: a shard stopped early keeps what it did)
+                prog(r)
+                out["blind"].append(r)
+                out["wall_s"] = time.perf_counter() - t0
+                Path(a.save).write_bytes(pickle.dumps(out))
+
+            run_cases(range(i, k, n), a.seed, save, 30.0 if a.quick else 40.0)
         out["wall_s"] = time.perf_counter() - t0
         Path(a.save).write_bytes(pickle.dumps(out))
         return 0

@@ -17,7 +17,10 @@ gap.json, schema ``comfort-gap/1``:
   evidence_against, params (SI units), fit_distance_before_db, fit_distance_after_db, fit_reduction,
   measures_after {…, reduction {…}}, held_out {parts [{part, speed_mps, before, after, reduction}],
   mean_reduction_band_db, overfitted}};
-- ``combination``: the same fields for the best pair, or null;
+- ``combination``: the same fields for the best pair when it is named, or null;
+- ``pair_rule``: the evidence for naming the best pair tried (empty when none was tried): {second,
+  fit_shrink, held_out [{part, best_db, pair_db, shrink}], held_out_min_shrink, scale_change (|log| of the
+  fitted scale, null when the effect is not a rescaling), fit_ok, held_out_ok, beyond_tolerance, named};
 - ``speed_signature`` {points [{speed_mps, f_hz, excess_db, wavelength_m}], tracks [{points, class}]};
 - ``checks`` [{name, mean_speed_mps, alignment, measures_before}]; ``figures`` {name: file}.
 """
@@ -83,6 +86,16 @@ def verdict(d: Diagnosis) -> str:
         second = c.key.split("+")[1]
         parts.append(f"A second effect is present: {c.title.split(' + ')[1]} ({_fmt_params(c.params[second])}); both "
                      f"together reduce the distance by {100 * c.fit_reduction:.0f} %" + _held(c) + ".")
+    elif d.pair is not None and d.pair_rule:
+        pr = d.pair_rule
+        why = []
+        if not pr.get("held_out_ok"):
+            why.append("its shrink does not carry over to every held-out part")
+        if not pr.get("beyond_tolerance"):
+            why.append(f"its fitted change ({100 * float(np.expm1(pr.get('scale_change') or 0.0)):.0f} %) is within "
+                       "the model's parameter uncertainty")
+        parts.append(f"Next candidate: {d.pair.title.split(' + ')[1]}; not named as a second effect: "
+                     + ("; ".join(why) or "it does not shrink the remaining distance enough") + ".")
     elif len(d.candidates) > 1:
         r = d.candidates[1]
         parts.append(f"Next candidate: {r.title} (score {r.score:.2f} against {best.score:.2f}).")
@@ -141,6 +154,7 @@ def write_report(d: Diagnosis, out: str | Path) -> dict:
                 "events": d.events.to_dict()},
         "candidates": [_cand_dict(r, i + 1) for i, r in enumerate(d.candidates)],
         "combination": _cand_dict(d.combination, 0) if d.combination else None,
+        "pair_rule": d.pair_rule,
         "speed_signature": d.speed_signature,
         "checks": [{"name": c.rec.name, "mean_speed_mps": c.rec.mean_speed_mps, "alignment": c.alignment.to_dict(),
                     "measures_before": c.before} for c in d.checks],
