@@ -574,11 +574,38 @@ class _SperlingPsd:
         return float(wz_from_psd(f, g[0], "lateral")), float(wz_from_psd(f, g[1], "vertical"))
 
 
+class _Gravity:
+    """:class:`~comfort_nodes.quality.gravity.LowPassGravity` of one channel (x − low-pass(x), started
+    at the steady state of the first sample) run on :class:`SosFilter`'s direct sosfilt kernel: the
+    same design, start state and per-sample arithmetic (bit-identical), without the public
+    ``sosfilt``'s ~0.1 ms of argument checks per call (the fixed cost of every push)."""
+
+    def __init__(self, fs_hz: float, fc_hz: float) -> None:
+        ref = LowPassGravity(fs_hz, 1, fc_hz)
+        self.filter = SosFilter(ref.sos)
+        self._zi_unit = np.asarray(ref._zi_unit, dtype=np.float64)  # sosfilt_zi of the design
+        self._started = False
+
+    def restart(self, x0: float) -> None:
+        """Steady state of a constant input ``x0``."""
+        self.filter.state = self._zi_unit * float(x0)
+        self._started = True
+
+    def remove(self, x: np.ndarray) -> np.ndarray:
+        """x (n,) minus the running gravity estimate."""
+        if not self._started and x.shape[0]:
+            self.restart(float(x[0]))
+        return x - self.filter.process(x)
+
+
 @dataclass
 class _Pending:
     rule_i: int
     peak: Peak
     release: int
+    pde: tuple[float | None, float | None] | None = None
+    """(P_DE, raw P_DE) evaluated by a prefetch once the window around the peak had arrived (the
+    same samples the release would read), so the release at the returning push is cheaper."""
 
 
 class _Channel:
@@ -628,8 +655,10 @@ class _Channel:
         self.mtvv_lin = np.zeros(3)
         self.mtvv_exp = np.zeros(3)
         if cfg.iso2631 and LinearRunningRms is not None:
-            self.run_lin = [LinearRunningRms(fs, 1.0) for _ in AXES]  # per axis: contiguous 1-D rows
-            self.run_exp = [ExponentialRunningRms(fs, 1.0) for _ in AXES]
+            # one (n, 3) block for the three axes: cumsum (sequential) and lfilter run per column
+            # with the same arithmetic as three 1-D calls (bit-identical), at a third of the calls
+            self.run_lin = LinearRunningRms(fs, 1.0)
+            self.run_exp = ExponentialRunningRms(fs, 1.0)
         self.psd = _SperlingPsd(fs, samples_per(cfg.sperling_segment_s, fs, "sperling_segment_s")) \
             if cfg.sperling and kind == "P" else None
         # events
@@ -637,7 +666,7 @@ class _Channel:
         self.detectors = {i: PeakDetector(r.threshold_mps2, fs, r.polarity, r.hysteresis) for i, r in self.rules}
         self.need_raw = any(r.source == "raw" for _, r in self.rules)
         self.raw_axes = sorted({AXES.index(r.axis) for _, r in self.rules if r.source == "raw"})
-        self.gravity = {ax: LowPassGravity(fs, 1, cfg.gravity_lowpass_hz) for ax in self.raw_axes}
+        self.gravity = {ax: _Gravity(fs, cfg.gravity_lowpass_hz) for ax in self.raw_axes}
         self.pde = PdeEvaluator(fs, cfg.pde) if self.rules else None
         self.pending: list[_Pending] = []
         self.odo = _Odometry()
@@ -693,7 +722,7 @@ class _Channel:
         """Gravity-removed unweighted acceleration per needed axis (n,), NaN at unusable samples."""
         n = xa.shape[1]
         if usable.all() and not restart.any():
-            return {ax: g.remove(xa[ax][:, None])[:, 0] for ax, g in self.gravity.items()}
+            return {ax: g.remove(xa[ax]) for ax, g in self.gravity.items()}
         out = {ax: np.full(n, np.nan) for ax in self.gravity}
         cuts = np.flatnonzero(restart | np.diff(usable.astype(np.int8), prepend=np.int8(usable[0])).astype(bool))
         bounds = [0, *[int(c) for c in cuts if c > 0], n]
@@ -702,8 +731,8 @@ class _Channel:
                 continue
             for ax, g in self.gravity.items():
                 if restart[a]:
-                    g.restart(xa[ax, a:a + 1])
-                out[ax][a:b] = g.remove(xa[ax, a:b][:, None])[:, 0]
+                    g.restart(float(xa[ax, a]))
+                out[ax][a:b] = g.remove(xa[ax, a:b])
         return out
 
     def push(self, t: np.ndarray, acc: np.ndarray, release: bool = True) -> list[tuple[int, int, int, Any]]:
@@ -737,16 +766,15 @@ class _Channel:
         if self.run_lin is not None and self.run_exp is not None:
             clean = bool(chk.usable.all()) and not flags.any()
             ok = flags == 0
-            for i in range(3):
-                yi = yw[i] if clean else np.where(np.isfinite(yw[i]), yw[i], 0.0)
-                rl = self.run_lin[i].process(yi)
-                re_ = self.run_exp[i].process(yi)
-                if clean:
-                    self.mtvv_lin[i] = max(self.mtvv_lin[i], float(rl.max()))
-                    self.mtvv_exp[i] = max(self.mtvv_exp[i], float(re_.max()))
-                elif ok.any():
-                    self.mtvv_lin[i] = max(self.mtvv_lin[i], float(rl[ok].max()))
-                    self.mtvv_exp[i] = max(self.mtvv_exp[i], float(re_[ok].max()))
+            yi = (yw if clean else np.where(np.isfinite(yw), yw, 0.0)).T  # (n, 3)
+            rl = self.run_lin.process(yi)
+            re_ = self.run_exp.process(yi)
+            if clean:
+                np.maximum(self.mtvv_lin, rl.max(axis=0), out=self.mtvv_lin)
+                np.maximum(self.mtvv_exp, re_.max(axis=0), out=self.mtvv_exp)
+            elif ok.any():
+                np.maximum(self.mtvv_lin, rl[ok].max(axis=0), out=self.mtvv_lin)
+                np.maximum(self.mtvv_exp, re_[ok].max(axis=0), out=self.mtvv_exp)
         if self.psd is not None:
             self.psd.push(xa[1:], flags)
         if self.rules:
@@ -859,6 +887,11 @@ class _Channel:
                 self.pending.append(_Pending(i, p, rel))
         if release:
             self._release(i0 + t.shape[0], out)
+        else:  # prefetch: evaluate now what the returning push's release needs (its window is in)
+            n_seen = i0 + t.shape[0]
+            for pe in self.pending:
+                if pe.pde is None and pe.release < n_seen and self.cfg.events[pe.rule_i].axis == "y":
+                    pe.pde = self.pde.evaluate(pe.peak.i_peak)
 
     def release_now(self, out: list[tuple[int, int, int, Any]]) -> None:
         """The event release that the last (prefetching) push skipped, at the samples seen so far."""
@@ -893,7 +926,10 @@ class _Channel:
             if pe.release < n_seen or final:
                 r = self.cfg.events[pe.rule_i]
                 p = pe.peak
-                pde, pde_raw = self.pde.evaluate(p.i_peak) if r.axis == "y" else (None, None)
+                if r.axis != "y":
+                    pde, pde_raw = None, None
+                else:
+                    pde, pde_raw = pe.pde if pe.pde is not None else self.pde.evaluate(p.i_peak)
                 odo = self.odo if self.odo.t.size else self.train_odo
                 ev = DiscreteEvent(self.position, self.kind, r.axis, r.source, r.threshold_mps2, p.polarity,
                                    p.t_peak_ns, p.t_start_ns, p.t_end_ns, p.n_samples / self.cfg.fs_hz, p.value,
