@@ -13,6 +13,10 @@ Topics (see docs/notes/nodes.md):
 
 Header stamps are the simulation's train time (``t_ns`` of the scenario), so a run is
 deterministic for a seed: the same stamps and values whatever the pacing.
+
+Memory does not grow with ``duration_s``: ``simulate_chunks`` reads the route's irregularity tile by
+tile (``track_sim.track.stream``, the same whole-route realisation) and streams the stamps, so a 24 h
+scenario runs in the RSS of a 1 h one (docs/notes/track.md, "Streaming track for the simulator").
 """
 
 from __future__ import annotations
