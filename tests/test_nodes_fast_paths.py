@@ -4,6 +4,8 @@
 * ``to_record`` == ``_plain(analysis.offline.record(o))`` (the previous definition) on every output
   of a pipeline run with NaN, saturation, a gap and many events, plus dicts with non-finite values;
 * ``Health.update``'s vectorised DDS sequence bookkeeping == the per-message loop it replaced.
+* ``Health.update``'s fast paths (NaN/saturation, clock jumps/gaps, consecutive sequences) == the
+  full per-sample tests.
 """
 
 from __future__ import annotations
@@ -79,3 +81,37 @@ def test_sequence_bookkeeping_equals_the_loop() -> None:
             h.update(t, np.zeros((len(seqs), 3)), seqs, 150.0, 1.5, 10**9)
             loop(ref, seqs)
             assert (h.lost, h.last_seq) == (ref[0], ref[1]), seqs
+
+
+def test_health_counts_equal_the_full_tests() -> None:
+    """Health.update's one-reduction fast paths (finite and far below saturation; steps inside
+    (0, gap]) give the counts of the full per-sample tests they skip."""
+    from comfort_nodes.nodes.monitor_node import Health
+
+    def full(state: dict, t: np.ndarray, acc: np.ndarray, sat: float, gap: float, jump: int) -> None:
+        finite = np.isfinite(acc)
+        state["nan"] += int(np.count_nonzero(~finite.all(axis=1)))
+        state["sat"] += int(np.count_nonzero(np.linalg.norm(np.where(finite, acc, 0.0), axis=1) >= sat))
+        stamps = t if state["last"] is None else np.concatenate(([state["last"]], t))
+        steps = np.diff(stamps)
+        state["jumps"] += int(np.count_nonzero((steps <= 0) | (steps > jump)))
+        state["gaps"] += int(np.count_nonzero((steps > gap * 5_000_000) & (steps <= jump)))
+        state["last"] = int(t[-1])
+
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        h = Health("t")
+        h.median_step_ns, h.steps = 5_000_000.0, [5_000_000] * 200  # rate known
+        ref = {"nan": 0, "sat": 0, "jumps": 0, "gaps": 0, "last": None}
+        t0 = 0
+        for _ in range(int(rng.integers(1, 6))):
+            n = int(rng.integers(1, 40))
+            t = t0 + np.cumsum(rng.choice([5_000_000, 5_000_000, 5_000_000, 0, -1, 8_000_000, 2_000_000_000],
+                                          size=n, p=[0.7, 0.1, 0.1, 0.03, 0.02, 0.03, 0.02])).astype(np.int64)
+            t0 = int(t[-1])
+            acc = rng.normal(0.0, 1.0, (n, 3)) * rng.choice([1.0, 60.0, 100.0])
+            if rng.random() < 0.2:
+                acc[rng.integers(0, n), rng.integers(0, 3)] = rng.choice([np.nan, np.inf, -np.inf])
+            h.update(t, acc, [None] * n, 156.9, 1.5, 10**9)
+            full(ref, t, acc, 156.9, 1.5, 10**9)
+            assert (h.nan, h.saturated, h.clock_jumps, h.gaps) == (ref["nan"], ref["sat"], ref["jumps"], ref["gaps"])

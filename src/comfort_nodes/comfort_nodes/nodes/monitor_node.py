@@ -74,6 +74,9 @@ PARAMS = [
     Param("max_batch_delay_s", 0.1, "Longest time a received sample waits before it is pushed to the pipeline "
           "(s). Samples are pushed at once when they complete a C_C hop (hop_s x fs_hz samples), so batching "
           "bounds the CPU without delaying the windows", (0.0, 1.0)),
+    Param("prefetch", True, "Filter the samples of a C_C hop received so far while the loop is idle before the "
+          "hop's last message burst (ComfortPipeline.prefetch), so the push completing the hop filters only that "
+          "burst: the window is published sooner; outputs unchanged (bit-identical)"),
     Param("poll_period_s", 0.05, "Longest wait of the main loop (s): the loop sleeps in a wait set over the IMU "
           "subscriptions and wakes at once when a message arrives, else after this long to run timers",
           (0.0005, 0.1)),
@@ -251,9 +254,13 @@ class Health:
         self.received += n
         self.period_count += n
         self.last_rx_wall = time.monotonic()
-        finite = np.isfinite(acc)
-        self.nan += int(np.count_nonzero(~finite.all(axis=1)))
-        self.saturated += int(np.count_nonzero(np.linalg.norm(np.where(finite, acc, 0.0), axis=1) >= saturation))
+        # fast paths (one reduction each) for the common batch: every value finite and below half
+        # the saturation magnitude (|a| <= sqrt(3) max|a_i| < saturation; NaN fails the test), no
+        # step outside (0, gap] and consecutive sequence numbers; the counts equal the full tests
+        if not (n and float(np.max(np.abs(acc))) < 0.5 * saturation):
+            finite = np.isfinite(acc)
+            self.nan += int(np.count_nonzero(~finite.all(axis=1)))
+            self.saturated += int(np.count_nonzero(np.linalg.norm(np.where(finite, acc, 0.0), axis=1) >= saturation))
         stamps = t_ns if self.last_stamp_ns is None else np.concatenate(([self.last_stamp_ns], t_ns))
         steps = np.diff(stamps)
         if len(steps):
@@ -262,12 +269,20 @@ class Health:
                 pos = [s for s in self.steps if s > 0]
                 if pos:
                     self.median_step_ns = float(np.median(pos))
-            self.clock_jumps += int(np.count_nonzero((steps <= 0) | (steps > jump_ns)))
-            if self.median_step_ns:
+            lo, hi = int(steps.min()), int(steps.max())
+            if lo <= 0 or hi > jump_ns:
+                self.clock_jumps += int(np.count_nonzero((steps <= 0) | (steps > jump_ns)))
+            if self.median_step_ns and hi > gap_factor * self.median_step_ns:
                 self.gaps += int(np.count_nonzero((steps > gap_factor * self.median_step_ns) & (steps <= jump_ns)))
         self.last_stamp_ns = int(t_ns[-1])
         # DDS publication sequence numbers: a hole above the highest number seen so far is a
         # message lost on the way (a late, lower number is neither lost nor a new maximum)
+        if (seqs and None not in seqs and (self.last_seq is None or seqs[0] > self.last_seq)
+                and seqs[-1] - seqs[0] == len(seqs) - 1 and seqs == list(range(seqs[0], seqs[-1] + 1))):
+            if self.last_seq is not None:  # consecutive: at most the hole before the first
+                self.lost += seqs[0] - self.last_seq - 1
+            self.last_seq = int(seqs[-1])
+            return
         known = [s for s in seqs if s is not None] if None in seqs else seqs
         if known:
             sq = np.asarray(known, dtype=np.int64)
@@ -388,6 +403,18 @@ class ComfortMonitor:
         self.latest: dict[str, dict[str, Any]] = {}
         self.latency_rx_ms = Reservoir()
         self.latency_src_ms = Reservoir()
+        #: critical path in CPU time of this thread (load-independent enough to compare code):
+        #: each hop-completing ``pipeline.push`` (returned a window), and per poll from the first
+        #: hop-completing push to the publication of the last window
+        self.hop_push_cpu_ms = Reservoir()
+        self.hop_poll_cpu_ms = Reservoir()
+        #: prefetch (``ComfortPipeline.prefetch``): messages of the last burst taken while the loop
+        #: waited event-driven, per topic, and the hop (pushed // hop_samples) last prefetched
+        self.event_driven = False
+        self.burst: dict[str, int] = {}
+        self.prefetched_hop: dict[str, int] = {}
+        self.prefetches = 0
+        self.prefetch_cpu_ms = 0.0
         self.records = 0
         #: JSON text of records published in this poll, by id(record), reused for output_file
         self._texts: dict[int, str] = {}
@@ -523,6 +550,7 @@ class ComfortMonitor:
         publication."""
         from sensor_msgs.msg import Imu
 
+        path_c0: float | None = None
         for topic, sub in self.subs.items():
             batch = self.pending[topic]
             n0 = len(batch)
@@ -541,27 +569,67 @@ class ComfortMonitor:
                 self.health[topic].last_rx_wall = now
                 if self.pending_age[topic] is None:
                     self.pending_age[topic] = now
+                if self.event_driven:
+                    self.burst[topic] = n_new
             if not batch:
                 continue
             done = self.pushed[topic]
             completes_hop = (done + len(batch)) // self.hop_samples > done // self.hop_samples
             age = now - (self.pending_age[topic] or now)
             if completes_hop or age >= self.p["max_batch_delay_s"]:
-                if completes_hop and not self._gc_off and gc.isenabled():
-                    gc.disable()
-                    self._gc_off = True
+                if completes_hop:
+                    if not self._gc_off and gc.isenabled():
+                        gc.disable()
+                        self._gc_off = True
+                    if path_c0 is None:
+                        path_c0 = time.thread_time()
                 self.flush_topic(topic)
+        if path_c0 is not None:
+            self.hop_poll_cpu_ms.add((time.thread_time() - path_c0) * 1e3)
         return taken_total
 
-    def flush_topic(self, topic: str) -> None:
+    def flush_topic(self, topic: str, hold: bool = True) -> None:
+        """Decode and push the topic's pending messages (``hold=False``: and prefetch what the
+        pipeline holds of the topic's channel)."""
         batch = self.pending[topic]
         if batch:
             self.pending[topic] = []
             self.pending_age[topic] = None
             self.pushed[topic] += len(batch)
-            self.process(topic, batch)
+            self.process(topic, batch, hold)
             if self.last_rx is not None:
                 self.last_rx = max(self.last_rx, time.monotonic())
+        elif not hold and self.pipeline is not None and topic in self.smaps and not self.smaps[topic].ignore:
+            self.pipeline.prefetch(self.smaps[topic].position, self.smaps[topic].kind)
+
+    def prefetch_idle(self) -> None:
+        """Called by the main loop before it sleeps or waits: a topic whose next burst (the size of
+        its last burst taken while waiting event-driven, at least ``HOP_GUARD_S`` of samples) will
+        complete its C_C hop gets its pending messages pushed and the pipeline's held samples
+        filtered now (once per hop), so the hop-completing push filters only that burst. Costs one
+        extra filtering call per topic and hop; outputs are unchanged (ComfortPipeline.prefetch)."""
+        if self.pipeline is None or not self.p["prefetch"] or not hasattr(self.pipeline, "prefetch"):
+            return
+        c0 = None
+        for topic in self.subs:
+            have = self.pushed[topic] + len(self.pending[topic])
+            into = have % self.hop_samples
+            hop = have // self.hop_samples
+            if not into or self.prefetched_hop.get(topic) == hop:
+                continue
+            step = self.health[topic].median_step_ns
+            guard = int(HOP_GUARD_S * 1e9 / step) if step else 1
+            if self.hop_samples - into > max(self.burst.get(topic, 1), guard):
+                continue
+            if c0 is None:
+                c0 = time.thread_time()
+            self.prefetched_hop[topic] = hop
+            self.flush_topic(topic, hold=False)
+            self.prefetches += 1
+        if c0 is not None:
+            self.prefetch_cpu_ms += (time.thread_time() - c0) * 1e3
+            if self.deferred:  # outputs of a push whose hop the pipeline saw end (e.g. after a time fault)
+                self.emit_deferred()
 
     def flush_pending(self) -> None:
         for topic in list(self.pending):
@@ -643,7 +711,7 @@ class ComfortMonitor:
                 self.latest.setdefault(str(pos), {})["n_mv_run"] = rec["n_mv_run"]
 
     # ------------------------------------------------------------------ processing
-    def process(self, topic: str, batch: list[tuple[bytes, dict[str, Any]]]) -> None:
+    def process(self, topic: str, batch: list[tuple[bytes, dict[str, Any]]], hold: bool = True) -> None:
         try:
             t_ns, acc, _, frame_ids = decode_imu_batch([b[0] for b in batch])
         except ValueError as exc:
@@ -674,12 +742,19 @@ class ComfortMonitor:
             for tp, t, a, sm, inf in pending:
                 self.push(tp, t, a, sm, inf)
             return
-        self.push(topic, t_ns, acc, smap, infos)
+        self.push(topic, t_ns, acc, smap, infos, hold)
 
-    def push(self, topic: str, t_ns: np.ndarray, acc: np.ndarray, smap: Any, infos: list[dict[str, Any]]) -> None:
-        outputs = self.pipeline.push(smap.position, t_ns, smap.apply(acc), kind=smap.kind)
+    def push(self, topic: str, t_ns: np.ndarray, acc: np.ndarray, smap: Any, infos: list[dict[str, Any]],
+             hold: bool = True) -> None:
+        c0 = time.thread_time()
+        if hold:
+            outputs = self.pipeline.push(smap.position, t_ns, smap.apply(acc), kind=smap.kind)
+        else:
+            outputs = self.pipeline.push(smap.position, t_ns, smap.apply(acc), kind=smap.kind, hold=False)
         if not outputs:
             return
+        if any(_is_window(o) for o in outputs):
+            self.hop_push_cpu_ms.add((time.thread_time() - c0) * 1e3)
 
         def latency(rec: dict[str, Any]) -> None:  # of a window: reception of its last sample -> published
             if not isinstance(rec.get("t_end_ns"), int):
@@ -871,6 +946,9 @@ class ComfortMonitor:
             "health": {t: {k: v for k, v in vars(h).items() if k not in ("steps", "previous")}
                        for t, h in self.health.items()},
             "latency_rx_ms": self.latency_rx_ms.percentiles(), "latency_src_ms": self.latency_src_ms.percentiles(),
+            "hop_push_cpu_ms": self.hop_push_cpu_ms.percentiles(), "hop_poll_cpu_ms": self.hop_poll_cpu_ms.percentiles(),
+            "prefetch": {"enabled": bool(self.p["prefetch"]), "calls": self.prefetches,
+                         "cpu_ms": round(self.prefetch_cpu_ms, 3)},
             "pipeline": pipe, "errors": self.errors, "gc_pauses": self.gc_pauses.summary(),
             "active_s": (self.last_rx - self.first_rx) if self.first_rx and self.last_rx else 0.0,
         }
@@ -953,12 +1031,15 @@ def run(argv: list[str]) -> int:
                 next_spin = t + EXECUTOR_FALLBACK_S
             # event-driven near a hop's end (wake when a message or request arrives), else sleep until
             # a pending batch, a job or the hop's last samples are due
+            monitor.prefetch_idle()  # idle before the hop's last burst: filter what it holds now
             until = min(next_spin, next_job, monitor.next_due(t), t + period)
             quiet = monitor.hop_horizon_s() - HOP_GUARD_S
             if quiet > 0.002:
+                monitor.event_driven = False
                 time.sleep(max(0.0, min(until, t + quiet) - time.monotonic()))
                 service_ready = False
             else:
+                monitor.event_driven = True
                 service_ready = monitor.wait(until - time.monotonic())
     except ExternalShutdownException:
         pass
