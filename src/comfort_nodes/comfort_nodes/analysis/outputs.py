@@ -140,11 +140,19 @@ def summary_dict(res: BagResult, files: dict[str, str] | None = None) -> dict[st
     })
 
 
-def _frame(rows: Any, t0: int | None) -> Any:
+TABLE_SLICE_ROWS = 100_000
+"""Tables longer than this are written a slice at a time (CSV appended, one Parquet row group per slice):
+a frame of every window of a 90-hour log (~1 M rows) plus its Arrow copy took ~500 B a row, more than the
+rest of the analysis. The CSV text is the same as one frame's (object columns keep the dtype the whole
+column gives); the Parquet file holds the same table in several row groups."""
+
+
+def _frame(rows: Any, t0: int | None, start: int = 0, stop: int | None = None,
+           dtypes: dict[str, Any] | None = None) -> Any:
     import pandas as pd
 
     if hasattr(rows, "to_frame"):
-        df = rows.to_frame()
+        df = rows.to_frame(start, stop, dtypes) if (start or stop is not None or dtypes) else rows.to_frame()
     else:
         df = pd.DataFrame([{k: (";".join(map(str, v)) if isinstance(v, list) else v) for k, v in r.items()} for r in rows])
     if not df.empty and t0 is not None:
@@ -154,6 +162,63 @@ def _frame(rows: Any, t0: int | None) -> Any:
     if "reasons" in df:
         df["reasons"] = df["reasons"].fillna("").astype(str)
     return df
+
+
+def _write_store(rows: Any, t0: int | None, base: Path, files: dict[str, str]) -> None:
+    """One table from a record store or a list of dicts (sliced when long, see TABLE_SLICE_ROWS)."""
+    n = len(rows)
+    if not hasattr(rows, "object_dtypes") or n <= TABLE_SLICE_ROWS:
+        _write_table(_frame(rows, t0), base, files)
+        return
+    dtypes = rows.object_dtypes()
+    csv = base.with_suffix(".csv")
+    pq_path = base.with_suffix(".parquet")
+    writer = None
+    pq_error: str | None = None
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError as exc:
+        pq_error = str(exc)
+    try:
+        for k, start in enumerate(range(0, n, TABLE_SLICE_ROWS)):
+            df = _frame(rows, t0, start, start + TABLE_SLICE_ROWS, dtypes)
+            df.to_csv(csv, index=False, header=k == 0, mode="w" if k == 0 else "a")
+            if pq_error is None:
+                try:
+                    if writer is None:
+                        # Arrow types of the whole columns (a slice of an object column may be all None)
+                        fields = []
+                        for name in df.columns:
+                            if name in dtypes:
+                                col = _frame_column(rows, t0, name, dtypes)
+                                fields.append(pa.field(name, pa.Array.from_pandas(col).type))
+                                del col
+                            else:
+                                fields.append(pa.Schema.from_pandas(df[[name]], preserve_index=False).field(name))
+                        schema = pa.schema(fields, metadata=pa.Schema.from_pandas(df, preserve_index=False).metadata)
+                        writer = pq.ParquetWriter(pq_path, schema)
+                    writer.write_table(pa.Table.from_pandas(df, schema=writer.schema, preserve_index=False))
+                except (ValueError, TypeError, pa.ArrowException) as exc:  # mixed-type object columns: CSV only
+                    pq_error = str(exc)
+            del df
+    finally:
+        if writer is not None:
+            writer.close()
+    files[base.name + "_csv"] = csv.name
+    if pq_error is None:
+        files[base.name + "_parquet"] = pq_path.name
+    else:
+        pq_path.unlink(missing_ok=True)
+        files[base.name + "_parquet_error"] = pq_error
+
+
+def _frame_column(rows: Any, t0: int | None, name: str, dtypes: dict[str, Any]) -> Any:
+    """One whole column as ``_frame`` gives it (for its Arrow type)."""
+    col = rows.frame_column(name)
+    if name == "reasons":
+        col = col.fillna("").astype(str)
+    return col
 
 
 def _write_table(df: Any, base: Path, files: dict[str, str]) -> None:
@@ -186,7 +251,7 @@ def write_bag_outputs(res: BagResult, out: Path, figures: bool = True, report: b
     t0 = res.start_ns
     tables = {"cc": res.windows, "nmv": res.blocks, "events": res.events}
     for name, rows in tables.items():
-        _write_table(_frame(rows, t0), out / name, files)
+        _write_store(rows, t0, out / name, files)
     import pandas as pd
 
     q = [vars(i) for i in res.issues] + [{"file": res.path, "topic": r.get("position", ""), "kind": "core quality",

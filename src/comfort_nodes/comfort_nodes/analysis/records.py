@@ -306,16 +306,43 @@ class RecordStore(Sequence[dict[str, Any]]):
                 col.append(v)
                 col.codes[i] = col.codes.pop()
 
-    def to_frame(self) -> Any:
-        """pandas DataFrame with one column per key (lists joined with ';')."""
+    def to_frame(self, start: int = 0, stop: int | None = None, dtypes: dict[str, Any] | None = None) -> Any:
+        """pandas DataFrame with one column per key (lists joined with ';') of rows ``start:stop``;
+        ``dtypes`` forces the dtype of object columns (:meth:`object_dtypes`: what the whole column gives,
+        so slices write the same text as one frame of every row)."""
         import pandas as pd
 
+        stop = self._n if stop is None else min(stop, self._n)
+        whole = start == 0 and stop == self._n
         data: dict[str, Any] = {}
         for key, col in self._cols.items():
             if isinstance(col, _ObjColumn):
                 vals = [None if v is _MISSING else (";".join(map(str, v)) if isinstance(v, (list, tuple)) else v)
                         for v in col.values]
-                data[key] = [vals[c] for c in col.codes]
-            else:
+                codes = col.codes if whole else col.codes[start:stop]
+                lst = [vals[c] for c in codes]
+                data[key] = lst if dtypes is None or key not in dtypes else pd.Series(lst, dtype=dtypes[key])
+            elif whole:
                 data[key] = self.column(key)
+            else:
+                dt = {"b": np.bool_, "q": np.int64, "d": np.float64}[col.typecode]
+                view = np.frombuffer(col, dtype=np.int8 if col.typecode == "b" else dt)
+                data[key] = view[start:stop].astype(dt)  # a copy
+                del view
         return pd.DataFrame(data)
+
+    def _frame_values(self, col: _ObjColumn) -> list[Any]:
+        vals = [None if v is _MISSING else (";".join(map(str, v)) if isinstance(v, (list, tuple)) else v)
+                for v in col.values]
+        return [vals[c] for c in col.codes]
+
+    def frame_column(self, key: str) -> Any:
+        """The whole column as a pandas Series, as :meth:`to_frame` of every row gives it."""
+        import pandas as pd
+
+        col = self._cols[key]
+        return pd.Series(self._frame_values(col) if isinstance(col, _ObjColumn) else self.column(key))
+
+    def object_dtypes(self) -> dict[str, Any]:
+        """The pandas dtype :meth:`to_frame` of every row gives each object column (one column at a time)."""
+        return {key: self.frame_column(key).dtype for key, col in self._cols.items() if isinstance(col, _ObjColumn)}
