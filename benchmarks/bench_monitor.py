@@ -334,7 +334,8 @@ def run(quick: bool, rate_phases: bool = True) -> list[dict[str, Any]]:
         for q in ("p50", "p99"):
             rows.append({"figure": f"monitor: live CPU of {what} {q} (3 x 200 Hz)", "goal": "", "value": st.get(q),
                          "unit": "ms", "baseline": None, "ratio": None, "pass": True,
-                         "detail": {"n": st.get("n"), "prefetch": summary.get("prefetch")}} if q == "p99" else
+                         "detail": {"n": st.get("n"), "prefetch": summary.get("prefetch"),
+                                    "unfiltered_samples": summary.get("hop_push_unfiltered")}} if q == "p99" else
                         {"figure": f"monitor: live CPU of {what} {q} (3 x 200 Hz)", "goal": "", "value": st.get(q),
                          "unit": "ms", "baseline": None, "ratio": None, "pass": True})
     rows += critical_path(quick)

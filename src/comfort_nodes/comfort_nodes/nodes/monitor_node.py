@@ -408,6 +408,7 @@ class ComfortMonitor:
         #: hop-completing push to the publication of the last window
         self.hop_push_cpu_ms = Reservoir()
         self.hop_poll_cpu_ms = Reservoir()
+        self.hop_push_unfiltered = Reservoir()  # samples the hop-completing push still had to filter
         #: prefetch (``ComfortPipeline.prefetch``): messages of the last burst taken while the loop
         #: waited event-driven, per topic, and the hop (pushed // hop_samples) last prefetched
         self.event_driven = False
@@ -747,6 +748,7 @@ class ComfortMonitor:
     def push(self, topic: str, t_ns: np.ndarray, acc: np.ndarray, smap: Any, infos: list[dict[str, Any]],
              hold: bool = True) -> None:
         c0 = time.thread_time()
+        held = self.pipeline.held_samples(smap.position, smap.kind) if hasattr(self.pipeline, "held_samples") else 0
         if hold:
             outputs = self.pipeline.push(smap.position, t_ns, smap.apply(acc), kind=smap.kind)
         else:
@@ -755,6 +757,7 @@ class ComfortMonitor:
             return
         if any(_is_window(o) for o in outputs):
             self.hop_push_cpu_ms.add((time.thread_time() - c0) * 1e3)
+            self.hop_push_unfiltered.add(float(held + len(t_ns)))
 
         def latency(rec: dict[str, Any]) -> None:  # of a window: reception of its last sample -> published
             if not isinstance(rec.get("t_end_ns"), int):
@@ -947,6 +950,7 @@ class ComfortMonitor:
                        for t, h in self.health.items()},
             "latency_rx_ms": self.latency_rx_ms.percentiles(), "latency_src_ms": self.latency_src_ms.percentiles(),
             "hop_push_cpu_ms": self.hop_push_cpu_ms.percentiles(), "hop_poll_cpu_ms": self.hop_poll_cpu_ms.percentiles(),
+            "hop_push_unfiltered": self.hop_push_unfiltered.percentiles(),
             "prefetch": {"enabled": bool(self.p["prefetch"]), "calls": self.prefetches,
                          "cpu_ms": round(self.prefetch_cpu_ms, 3)},
             "pipeline": pipe, "errors": self.errors, "gc_pauses": self.gc_pauses.summary(),
