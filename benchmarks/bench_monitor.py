@@ -370,7 +370,8 @@ def main() -> int:
         print(f"{row['figure']}: {row['value']} {row['unit']} (goal {row['goal'] or '-'}; baseline "
               f"{row['baseline']}; ratio {ratio}) {'PASS' if row['pass'] else 'FAIL'}")
         if "detail" in row:
-            print(f"    received/sent per rate: {row['detail']}")
+            label = "received/sent per rate" if "highest IMU rate" in row["figure"] else "detail"
+            print(f"    {label}: {row['detail']}")
     return 0
 
 
