@@ -23,6 +23,8 @@ SQLite3 storage (rosbag2 ``.db3``) is read with the standard ``sqlite3`` module,
 
 from __future__ import annotations
 
+import array
+import bisect
 import os
 import sqlite3
 import struct
@@ -186,7 +188,7 @@ class _McapFile:
         self._warned_channels: set[int] = set()
         self.size = path.stat().st_size
         self.summary_counts: dict[int, int] | None = None
-        self.chunk_offsets: list[int] = []
+        self.chunk_offsets: array.array[int] = array.array("Q")  # 8 bytes a chunk (a list of ints: ~36)
         self._group: list[tuple[int, dict[int, bytes], int, int, int]] = []  # (offset in _gbuf, indexes, pos, start, end)
         self._group_bytes = 0
         self._gbuf: npt.NDArray[np.uint8] | None = None  # the current group's decompressed bytes (a new one per group)
@@ -240,7 +242,8 @@ class _McapFile:
             return
         if counts:
             self.summary_counts = counts
-        self.chunk_offsets.sort()
+        if any(a > b for a, b in zip(self.chunk_offsets, self.chunk_offsets[1:])):
+            self.chunk_offsets = array.array("Q", sorted(self.chunk_offsets))
 
     def _schema(self, body: bytes | memoryview) -> None:
         (sid,) = struct.unpack_from("<H", body, 0)
@@ -267,9 +270,9 @@ class _McapFile:
     # -- record scan --------------------------------------------------------------------------
     def _resync(self, f: BinaryIO, bad_at: int) -> int | None:
         """Offset of the next chunk after ``bad_at``: from the summary's chunk index, else by search."""
-        for off in self.chunk_offsets:
-            if off > bad_at:
-                return off
+        k = bisect.bisect_right(self.chunk_offsets, bad_at)  # the first chunk after bad_at (sorted)
+        if k < len(self.chunk_offsets):
+            return int(self.chunk_offsets[k])
         pos = bad_at + 1
         block = 1 << 20
         while pos < self.size:
