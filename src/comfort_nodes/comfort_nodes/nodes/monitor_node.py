@@ -53,6 +53,7 @@ import yaml
 
 from comfort_nodes.nodes.conversions import decode_imu_batch, dumps, ns_to_stamp, string_cdr, to_record
 from comfort_nodes.nodes.params import Param, declare, node_argv
+from track_sim.nodes.heap import HeapTrimmer
 from track_sim.rosenv import apply_localhost_defaults
 
 NODE_NAME = "comfort_monitor"
@@ -427,6 +428,7 @@ class ComfortMonitor:
         self.last_rx: float | None = None
         self.errors: list[str] = []
         self._last_diag = time.monotonic()
+        self.trimmer = HeapTrimmer(30.0)
         self._subscribe_listed()
         # Periodic jobs run by the main loop (:meth:`run_due`), not rclpy timers: an executor round
         # over the main node costs ~1 ms of Python, more than all the IMU work at 3 x 200 Hz.
@@ -880,6 +882,7 @@ class ComfortMonitor:
         if close_period:
             period = now - self._last_diag
             self._last_diag = now
+            self.trimmer.maybe_trim()  # freed C heap back to the OS every 30 s (track_sim.nodes.heap)
             if self.p["state_file"]:
                 try:
                     write_state(self.p["state_file"], self.health, self.previous_state)
