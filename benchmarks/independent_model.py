@@ -329,6 +329,10 @@ class IndependentBackend:
     def supports(self, key: str) -> bool:
         return key in self.EDITS
 
+    def bending_mode_hz(self) -> float | None:
+        """The user's model's first bending frequency, None when its car body is rigid."""
+        return float(self.scenario.car.f_bend_hz) if self.scenario.flexible else None
+
     def scenario_with(self, edits: dict) -> BeamScenario:
         scn = self.scenario.copy()
         car = scn.car

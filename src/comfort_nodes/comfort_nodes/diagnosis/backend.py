@@ -50,6 +50,11 @@ class SurrogateBackend:
     def supports(self, key: str) -> bool:
         return key in MODEL_EDITS
 
+    def bending_mode_hz(self) -> float | None:
+        """The user's model's first bending frequency, None when its car body is rigid."""
+        e = self.scenario.effects
+        return float(e.f_bend_hz or self.scenario.vehicle.f_bend_hz) if e.flexible else None
+
     def scenario_with(self, edits: Mapping[str, Mapping]) -> sg.SurrogateScenario:
         scn = self.scenario.copy()
         e = scn.effects

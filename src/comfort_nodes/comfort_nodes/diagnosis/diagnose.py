@@ -105,22 +105,32 @@ def noise_floor_density(ctx: Context) -> float:
     return float(np.sqrt(max(float(np.median(vals)), 1e-30))) if vals else 0.0
 
 
-def scale_change(key: str, params: dict, floor_density: float) -> float | None:
+def scale_change(key: str, params: dict, floor_density: float, model_mode_hz: float | None = None) -> float | None:
     """|log| of the largest relative change a fitted effect makes to a quantity the user's model already
     has (a stiffness, damping, mass or conicity scale; for sensor noise the model's noise floor, raised
-    to sqrt(floor² + d²)); None for effects the model does not have at all (a polygon, a flat, a missing
-    wave band or mode, a high-pass, a misalignment)."""
+    to sqrt(floor² + d²); for a bending mode the model already has (``model_mode_hz``, from the backend),
+    its frequency); None for effects the model does not have at all (a polygon, a flat, a missing wave band
+    or mode, a high-pass, a misalignment)."""
     names = SCALE_PARAMS.get(key)
     if names:
         return max(abs(float(np.log(float(params.get(n, 1.0))))) for n in names)
     if key == "sensor_noise" and floor_density > 0:
         d = float(params.get("density_mps2_rthz", 0.0))
         return float(0.5 * np.log1p((d / floor_density) ** 2))
+    if key == "flexible_modes" and model_mode_hz and "f_hz" in params:
+        return abs(float(np.log(float(params["f_hz"]) / model_mode_hz)))
     return None
 
 
+def model_mode_hz(backend: Backend) -> float | None:
+    """The first bending frequency of the user's model when it has one (optional backend method
+    ``bending_mode_hz``; None when the model is rigid or the backend does not say)."""
+    f = getattr(backend, "bending_mode_hz", None)
+    return f() if callable(f) else None
+
+
 def pair_evidence(best: CandidateResult, pair: CandidateResult, residual_shrink: float, floor_density: float,
-                  pair_tolerance: float) -> dict:
+                  pair_tolerance: float, mode_hz: float | None = None) -> dict:
     """The pair rule (issue 7): name the second effect only when all three hold.
 
     1. Where fitted, it removes > PAIR_FIT_SHRINK of the distance the first effect leaves.
@@ -131,7 +141,8 @@ def pair_evidence(best: CandidateResult, pair: CandidateResult, residual_shrink:
        not reject model-form absorbers, which are on the whole route too: seed 1 spurious suspension and
        noise-floor pairs kept 21-41 % on held-out parts; rule 3 does.)
     3. It is beyond model-form uncertainty: when it only rescales something the user's model has (secondary
-       suspension, car-body mass, conicity, track stiffness, the sensor noise floor), the fitted change
+       suspension, car-body mass, conicity, track stiffness, the sensor noise floor, the frequency of a
+       bending mode the model already has), the fitted change
        exceeds ``pair_tolerance``. Once the first effect is fitted the residual is mostly model-form
        noise, and one effective scale absorbs the errors of several parameters: a bounce frequency goes
        with k/m, and two parameters each known to ±15 % put k/m anywhere in 0.85/1.15 .. 1.15/0.85 =
@@ -146,11 +157,12 @@ def pair_evidence(best: CandidateResult, pair: CandidateResult, residual_shrink:
                           "shrink": (db - dp) / db if db > 0 else 0.0})
     second = pair.key.split("+")[1]
     held_min = min((p["shrink"] for p in parts), default=float("nan"))
-    change = scale_change(second, pair.params.get(second, {}), floor_density)
+    change = scale_change(second, pair.params.get(second, {}), floor_density, mode_hz)
     fit_ok = bool(residual_shrink > PAIR_FIT_SHRINK)
     held_ok = bool(parts) and held_min > PAIR_HELD_SHRINK
     beyond = change is None or change > float(np.log1p(pair_tolerance))
-    return {"second": second, "fit_shrink": float(residual_shrink), "held_out": parts,
+    return {"second": second, "params": pair.params.get(second, {}), "fit_shrink": float(residual_shrink),
+            "held_out": parts,
             "held_out_min_shrink": float(held_min), "scale_change": change,
             "fit_ok": fit_ok, "held_out_ok": held_ok, "beyond_tolerance": beyond,
             "named": bool(fit_ok and held_ok and beyond)}
@@ -261,7 +273,8 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
         r.held_out = held_out(backend, edits, meas, base, hold_mask, r.sim, r.fit_reduction, check_runs)
     pair, rule = combo, {}
     if pair is not None:
-        rule = pair_evidence(results[0], pair, pair_red2, noise_floor_density(ctx), pair_tolerance)
+        rule = pair_evidence(results[0], pair, pair_red2, noise_floor_density(ctx), pair_tolerance,
+                             model_mode_hz(backend))
         combo = pair if rule["named"] else None
     sig = speed_signature([(meas, base), *[(c.rec, c.base) for c in check_runs]], backend.wheel_radius_m)
     return Diagnosis(meas, base, al, x0, bands, sections, events, before, results, combo, sig, check_runs,
