@@ -11,8 +11,10 @@ Figures (all in this process, same bag):
   >= 10x faster;
 - baseline 2: only reading the file and decompressing its chunks (zstandard, no parsing); goal:
   ours within 3x of it;
-- peak memory (max RSS of a child process analysing the bag) and its growth with duration
-  (10 min vs the full bag), extrapolated to a 10 GB bag of the same kind; goal < 500 MB;
+- peak memory: ru_maxrss (os.wait4) of ``comfort-analyze BAG -o OUT`` (scan and every output) on two real
+  recorder-layout bags written by bench_bigbag (0.05 and 0.2 GB with --quick, 0.2 and 1 GB full, cached),
+  extrapolated to 10 GB along the measured slope; plus the figure bench_bigbag measured on a real 10 GB
+  bag (benchmarks/results/bigbag_10gb.json), the one that counts; goal < 500 MB;
 - time to write every output (tables, figures, report.html) for information;
 - fuzz campaign (analysis.fuzzing): >= 1000 corrupted bags (100 with --quick), goal: no crash and
   no valid-looking wrong value.
@@ -33,6 +35,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # bench_bigbag (bag writer, CLI child)
 
 from comfort_nodes.analysis import fuzzing as fz
 from comfort_nodes.analysis import testbags as tb
@@ -139,6 +143,42 @@ def peak_rss_mb(bag: Path) -> tuple[float, float]:
     raise RuntimeError(proc.stderr[-2000:])
 
 
+BIGBAG_RESULT = Path(__file__).resolve().parent / "results" / "bigbag_10gb.json"
+
+
+def memory_rows(quick: bool, work: Path) -> list[dict]:
+    """Peak RSS of ``comfort-analyze BAG -o OUT`` (all outputs) on two real bags; slope per GB -> 10 GB."""
+    import bench_bigbag as bb
+
+    sizes = (0.05, 0.2) if quick else (0.2, 1.0)
+    pts = []
+    for gb in sizes:
+        bag, w = bb.cached_bag(gb)
+        a = bb.analyze_child(bag, work / f"mem_out_{gb:g}")
+        shutil.rmtree(work / f"mem_out_{gb:g}", ignore_errors=True)
+        if a["rc"] not in (0, 1):
+            raise RuntimeError(f"comfort-analyze failed on the {gb} GB bag: {a['stderr']}")
+        pts.append((w["bytes"] / 1e9, w["log_s"] / 3600.0, a["peak_mb"]))
+    (g0, h0, m0), (g1, h1, m1) = pts
+    slope = (m1 - m0) / (g1 - g0)  # MB per GB of bag
+    mem_10 = m1 + slope * (TEN_GB / 1e9 - g1)
+    rows = [_row(f"peak RSS of comfort-analyze (wait4), {g0:.2f} / {g1:.2f} GB bags ({h0:.1f} / {h1:.1f} h)", "info",
+                 m1, "MB", m0, None, True)]
+    measured = json.loads(BIGBAG_RESULT.read_text()) if BIGBAG_RESULT.exists() else None
+    # small bags peak in the fixed output phase (figures), so their slope underestimates a 10 GB bag
+    # (0.05 / 0.2 GB: +0 MB/GB; the real 10 GB bag: 496 MB): the measured figure is the goal row when present
+    rows.append(_row(f"peak RSS extrapolated to 10 GB from that slope (+{slope:.1f} MB/GB = +{slope * g1 / h1:.2f} MB/h; "
+                     "underestimates: small bags peak in the fixed output phase)",
+                     "info" if measured else f"< {GOAL_MEM_MB:.0f} MB", mem_10, "MB", None, None,
+                     True if measured else mem_10 < GOAL_MEM_MB))
+    if measured:
+        r = measured
+        rows.append(_row(f"peak RSS measured on a real {r['gb']:.1f} GB bag (bench_bigbag.py, {r['utc']}, "
+                         f"commit {r['commit']}, load {r['load']:.1f})", f"< {GOAL_MEM_MB:.0f} MB", r["peak_mb"], "MB",
+                         None, None, r["peak_mb"] < GOAL_MEM_MB))
+    return rows
+
+
 def _row(figure: str, goal: str, value: float, unit: str, baseline: float | None, ratio: float | None, ok: bool) -> dict:
     return {"figure": figure, "goal": goal, "value": value, "unit": unit, "baseline": baseline, "ratio": ratio, "pass": bool(ok)}
 
@@ -184,21 +224,10 @@ def run(quick: bool) -> list[dict]:
             rd = min(rd, time.process_time() - t)
         rows.append(_row("analysis / read+decompress-only (CPU)", f"<= {GOAL_VS_READ:.0f}x", ours_cpu / rd, "x", rd,
                          ours_cpu / rd, ours_cpu / rd <= GOAL_VS_READ))
-        # memory: growth with duration, extrapolated to a 10 GB bag of this kind
-        # growth between a short and a long bag (10 and 60 min; 5 and 30 min with --quick: a shorter
-        # pair is dominated by start-up transients), extrapolated to 10 GB of the same kind
-        d_small, d_big = (300.0, 1800.0) if quick else (600.0, dur)
-        small = make_bag(work / "small", d_small)
-        big = bag if d_big == dur else make_bag(work / "big", d_big)
-        mem_small, _ = peak_rss_mb(small)
-        mem_big, _ = peak_rss_mb(big)
-        per_hour = max(0.0, (mem_big - mem_small) / ((d_big - d_small) / 3600))
-        hours_10gb = TEN_GB / bag_bytes(big) * d_big / 3600
-        mem_10gb = mem_big + per_hour * (hours_10gb - d_big / 3600)
-        rows.append(_row(f"peak RSS, {d_big / 60:.0f} min bag ({d_small / 60:.0f} min: {mem_small:.0f} MB)", "info",
-                         mem_big, "MB", mem_small, None, True))
-        rows.append(_row(f"peak RSS extrapolated to 10 GB ({hours_10gb:.0f} h of this bag; +{per_hour:.1f} MB/h)",
-                         f"< {GOAL_MEM_MB:.0f} MB", mem_10gb, "MB", None, None, mem_10gb < GOAL_MEM_MB))
+        # memory: peak RSS (the kernel's ru_maxrss of the CLI child via wait4: scan + every output) on two
+        # real recorder-layout bags of different size (bench_bigbag's writer), the slope between them per
+        # GB, extrapolated to 10 GB; and the figure measured on a real 10 GB bag by bench_bigbag, if any
+        rows += memory_rows(quick, work)
         # outputs
         from comfort_nodes.analysis.outputs import write_bag_outputs
 

@@ -273,6 +273,14 @@ def cached_bag(size_gb: float, cache: Path = CACHE) -> tuple[Path, dict[str, Any
     return bag, w
 
 
+def _commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              cwd=Path(__file__).resolve().parent, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "?"
+
+
 def run(quick: bool, gb: float | None = None, keep: bool = False, cache: bool = True) -> list[dict]:
     size_gb = gb if gb is not None else (0.5 if quick else 10.0)
     work = Path(tempfile.mkdtemp(prefix="bench_bigbag_"))
@@ -297,6 +305,13 @@ def run(quick: bool, gb: float | None = None, keep: bool = False, cache: bool = 
                      "ratio": a["peak_mb"] / GOAL_MB, "pass": bool(a["peak_mb"] < GOAL_MB and a["rc"] in (0, 1)),
                      "load": load})
         g = growth_mb_per_h(a["samples"], log_h)
+        if size_gb >= 10.0 and a["rc"] in (0, 1):  # the figure bench_analyze reports
+            res = {"gb": w["bytes"] / 1e9, "log_h": log_h, "peak_mb": a["peak_mb"], "cpu_s": a["cpu_s"],
+                   "wall_s": a["wall_s"], "load": load, "utc": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                   "commit": _commit()}
+            out_json = Path(__file__).resolve().parent / "results" / "bigbag_10gb.json"
+            out_json.parent.mkdir(exist_ok=True)
+            out_json.write_text(json.dumps(res, indent=1) + "\n")
         rows.append({"figure": "RSS growth during the scan, per hour of log (psutil, 10-60 % of the run)", "goal": "info",
                      "value": g, "unit": "MB/h", "baseline": None, "ratio": None, "pass": None})
         rows.append({"figure": f"comfort-analyze time on that bag (CPU of the child; load {load:.1f})", "goal": "info",
