@@ -121,7 +121,7 @@ def test_streaming_keeps_a_bounded_slice_and_no_fallback() -> None:
         sc.update(windows)
         biggest = max(biggest, sc.bt.size)
         assert sc._st[id(windows)].exact  # noqa: SLF001
-    assert biggest <= 600 * 10 + 2 * 200
+    assert biggest <= 600 * 10 + 2048 + 2 * 200
     sc.finish([windows])
     e = windows.column("t_end_ns")
     assert np.allclose(windows.column("chainage_m"), 40.0 * (e - T0) / 1e9, rtol=0, atol=1e-9)

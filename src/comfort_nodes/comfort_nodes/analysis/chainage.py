@@ -34,6 +34,7 @@ import numpy.typing as npt
 from comfort_nodes.io.imu_cdr import OdometryArrays
 
 KEEP_S = 600.0  # odometry kept behind the newest stamp (records are emitted within a block, 300 s, of their end)
+TRIM_MIN = 2048  # odometry samples droppable before the kept slice is copied
 TRACE_POINTS = 5000  # BagResult.odom: every (N // 5000)-th sample
 _REC = np.dtype([("t", "<i8"), ("c", "<f8"), ("v", "<f8")])
 
@@ -94,7 +95,7 @@ class StreamingChainage:
             if s.exact and s.pend_e.size:
                 cut = min(cut, int(s.pend_e.min()))
         k = int(np.searchsorted(self.bt, cut, side="right")) - 1  # the bracket of cut stays
-        if k > 0:
+        if k >= TRIM_MIN:  # copy the slice only now and then (a few kB kept extra)
             self.bt, self.bc, self.bv = self.bt[k:].copy(), self.bc[k:].copy(), self.bv[k:].copy()
 
     # -- records -------------------------------------------------------------------------------------
