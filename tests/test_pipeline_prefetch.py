@@ -15,7 +15,13 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from comfort_nodes.pipeline import ComfortPipeline, ComfortWindow, DiscreteEvent, NvaBlock, PipelineConfig, QualityIssue
+from comfort_nodes.pipeline import (
+    ComfortPipeline,
+    ComfortWindow,
+    DiscreteEvent,
+    PipelineConfig,
+    QualityIssue,
+)
 
 FS = 200.0
 T_NS = 5_000_000

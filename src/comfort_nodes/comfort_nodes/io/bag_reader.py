@@ -242,7 +242,7 @@ class _McapFile:
             return
         if counts:
             self.summary_counts = counts
-        if any(a > b for a, b in zip(self.chunk_offsets, self.chunk_offsets[1:])):
+        if any(a > b for a, b in zip(self.chunk_offsets, self.chunk_offsets[1:], strict=False)):
             self.chunk_offsets = array.array("Q", sorted(self.chunk_offsets))
 
     def _schema(self, body: bytes | memoryview) -> None:
