@@ -16,7 +16,8 @@
 * ``bag_name`` is one directory name: a path separator, ``..`` or an absolute path is refused
   (ValueError naming the parameter), so nothing is written outside ``output_dir``.
 * Resident memory: freed C heap is returned to the OS every 30 s (``malloc_trim``, from the
-  diagnostics timer): without it the RSS crept 5.8 % in a 24 h soak with a flat Python heap.
+  diagnostics timer; one trim gave back 19 MiB in a soak). The 24 h soak still rose 8.2 %, with a step
+  at the file split: see docs/notes/reliability.md.
 * Write failure (disk full, I/O error): the writer leaves the bag readable up to its last chunk and
   raises one :class:`~comfort_nodes.io.mcap_writer.BagWriteError`; the recorder logs it once,
   publishes an ERROR status on ``/diagnostics``, stops recording and exits with
