@@ -25,6 +25,9 @@ _CHILD = """
 import importlib.util, json, sys
 spec = importlib.util.spec_from_file_location("bench", sys.argv[1])
 mod = importlib.util.module_from_spec(spec); sys.modules["bench"] = mod; spec.loader.exec_module(mod)
+# dataclasses need the module in sys.modules while it is executed; out of it again so that cloudpickle sends
+# the module's functions to Dask workers by value (workers cannot import "bench")
+del sys.modules["bench"]
 rows = mod.run(quick=sys.argv[2] == "1")
 print("@@ROWS@@" + json.dumps(rows, default=str))
 """
