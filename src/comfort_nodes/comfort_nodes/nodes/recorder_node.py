@@ -123,7 +123,7 @@ class Recorder:
         #: the writer's error that stopped the recording (disk full, I/O error), reported once
         self.failure: str | None = None
         self.diag_pub: Any = None
-        #: freed C heap back to the OS every 30 s (RSS flat in a 24 h soak; track_sim.nodes.heap)
+        #: freed C heap back to the OS every 30 s (track_sim.nodes.heap)
         self.trimmer = HeapTrimmer(30.0)
         self.log.info(f"recording into {self.bag_dir}")
         self.discover()

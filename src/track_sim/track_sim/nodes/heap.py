@@ -2,10 +2,10 @@
 
 A long-running node's resident memory creeps although its live data is bounded: DDS and the
 bag writer allocate and free ~1 MB buffers (chunks, sample batches) from two threads, and glibc
-keeps the freed pages in its arenas. In the 24 h soak of 2026-12-16 the recorder's Python heap
-(``tracemalloc``) was flat at 24.5 MiB while its RSS rose 5.8 %; one ``malloc_trim(0)`` in the
-running process gave back 19 MiB. Nodes call :class:`HeapTrimmer` from a timer, off their
-critical path.
+keeps the freed pages in its arenas. In a 2 h soak on 2026-12-16 the recorder's Python heap
+(``tracemalloc``) stayed at 24.5 MiB while its RSS rose; one ``malloc_trim(0)`` in the running
+process gave back 19 MiB. Nodes call :class:`HeapTrimmer` from a timer, off their critical path.
+The trim alone did not make the recorder flat in the 24 h soak (docs/notes/reliability.md).
 """
 
 from __future__ import annotations
