@@ -39,8 +39,8 @@ def _scenario_error(tmp_path: Path, change: Any) -> str:
 SCENARIO_CASES = {
     "unknown top key": (lambda d: d.update(speeed_kmh=200), ["speeed_kmh", "allowed"]),
     "negative speed": (lambda d: d.update(speed_kmh=-50), ["speed", "0.5", "150"]),
-    "NaN duration": (lambda d: d.update(duration_s=float("nan")), ["duration_s", "86400"]),
-    "negative duration": (lambda d: d.update(duration_s=-5), ["duration_s", "86400"]),
+    "NaN duration": (lambda d: d.update(duration_s=float("nan")), ["duration_s", "2678400"]),
+    "negative duration": (lambda d: d.update(duration_s=-5), ["duration_s", "2678400"]),
     "seed of wrong type": (lambda d: d.update(seed="abc"), ["seed", "integer"]),
     "inverted wavelength band": (lambda d: d.update(irregularity={"family": "german_low", "lambda_min_m": 200,
                                                                   "lambda_max_m": 1}), ["lambda_min_m", "lambda_max_m"]),

@@ -207,3 +207,38 @@ def test_joints_continuous_and_psd_is_the_standard_spectrum():
         sel = (f >= fc * 2 ** (-1 / 6)) & (f < fc * 2 ** (1 / 6))
         db = 10 * np.log10(np.mean(pxx[sel]) / np.mean(g[sel]))
         assert abs(db) < 1.0, (1 / fc, db)
+
+
+def _first_chunks_peak_bytes(duration_s: float) -> tuple[int, sc.SimulationResult]:
+    """tracemalloc peak (bytes) of opening the stream of a run and taking its first two 1 s chunks."""
+    s = sc.Scenario.from_dict({"seed": 4, "duration_s": duration_s, "speed_kmh": 200,
+                               "irregularity": {"family": "german_low", "lambda_min_m": 1.0, "lambda_max_m": 50.0},
+                               "sensors": {"positions": ["centre"], "imu": {"fs_hz": 200}},
+                               "solver": {"oversample": 1, "segment_s": 60.0, "pad_s": 10.0}})
+    tracemalloc.start()
+    try:
+        it = sc.simulate_chunks(s, chunk_s=1.0)
+        first = next(it)
+        next(it)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    return peak, first
+
+
+def test_month_long_stream_starts_in_bounded_memory_and_batch_refuses_it():
+    """A 30-day scenario is valid for the streaming path (sim_node): opening it costs what a 1 h run
+    costs (no per-duration arrays: 30 days at 200 Hz would be 518 M stamps = 4 GB), and its first
+    chunk is the first chunk of the 1 h run with the same seed. The whole-run simulate() refuses it
+    with a message naming duration_s."""
+    peak_1h, first_1h = _first_chunks_peak_bytes(3600.0)
+    peak_30d, first_30d = _first_chunks_peak_bytes(30 * 86400.0)
+    assert peak_30d < 1.2 * peak_1h + 2e6
+    assert np.array_equal(first_30d.t_ns, first_1h.t_ns)
+    assert np.array_equal(first_30d.imu["centre"].acc_mps2, first_1h.imu["centre"].acc_mps2)
+    month = sc.Scenario.from_dict({"duration_s": 30 * 86400.0, "speed_kmh": 200})
+    month.validate()
+    with pytest.raises(ValueError, match="duration_s"):
+        sc.simulate(month)
+    with pytest.raises(ValueError, match=r"duration_s.*2678400"):
+        sc.Scenario.from_dict({"duration_s": 32 * 86400.0, "speed_kmh": 200}).validate()

@@ -256,8 +256,8 @@ class Scenario:
              f"start_chainage_m = {self.start_chainage_m}: allowed [-1e7, 1e7] m")
         for key, flag in (("allow_unstable", self.allow_unstable), ("truth", self.truth)):
             need(isinstance(flag, bool), f"{key} = {flag!r}: must be true or false")
-        need(np.isfinite(self.duration_s) and 0 < self.duration_s <= 86400,
-             f"duration_s = {self.duration_s}: allowed (0, 86400] s")
+        need(np.isfinite(self.duration_s) and 0 < self.duration_s <= MAX_DURATION_S,
+             f"duration_s = {self.duration_s}: allowed (0, {MAX_DURATION_S:.0f}] s (31 days)")
         need(np.isfinite(self.speed_mps) and 0.5 <= self.speed_mps <= 150,
              f"speed_mps = {self.speed_mps}: allowed [0.5, 150] m/s")
         if self.route is not None:
@@ -382,10 +382,17 @@ class Scenario:
         return self.imu.fs_hz * self.oversample
 
 
+MAX_DURATION_S = 31 * 86400.0
+"""Longest scenario (s of train time). The streaming path (:func:`simulate_chunks`, ``sim_node``) holds
+three track tiles and one solver segment whatever the duration (sim_node RSS flat at 214-228 MB over a
+24 h run, docs/notes/track.md), so the cap is a sanity bound, not a memory one."""
+MAX_BATCH_DURATION_S = 86400.0
+"""Longest run :func:`simulate` (whole run in memory) accepts (s)."""
+
 # allowed range of each numeric YAML key, quoted in type errors (the range itself is checked in validate)
 _RANGES = {
-    "speed_kmh": "[1.8, 540] km/h", "speed_mps": "[0.5, 150] m/s", "duration_s": "(0, 86400] s",
-    "length_m": "> 0 m (duration (0, 86400] s)", "start_chainage_m": "[-1e7, 1e7] m",
+    "speed_kmh": "[1.8, 540] km/h", "speed_mps": "[0.5, 150] m/s", "duration_s": "(0, 2678400] s (31 days)",
+    "length_m": "> 0 m (duration (0, 2678400] s)", "start_chainage_m": "[-1e7, 1e7] m",
     "irregularity_scale": "[0, 100]", "geometry_filter_m": "[3, 1000] m or null",
     "solver.oversample": "integer 1..64", "solver.segment_s": "[10, 3600] s", "solver.pad_s": "[0, 120] s",
     "amplitude_m": "[0, 0.005] m", "phase_rad": "a finite angle in rad", "wheel": "integer 0..7",
@@ -769,7 +776,14 @@ def _slice(r: SimulationResult, a: int, b: int) -> SimulationResult:
 
 def simulate(scenario: Scenario, progress: bool = False) -> SimulationResult:
     """Whole run at once (concatenation of :func:`simulate_chunks` with segment-sized chunks), plus the
-    ``sensors.seat`` channels when asked (the floor IMU signal of that position through H, seed 000 s.3.3)."""
+    ``sensors.seat`` channels when asked (the floor IMU signal of that position through H, seed 000 s.3.3).
+
+    Holds every sample in memory, so it refuses runs longer than :data:`MAX_BATCH_DURATION_S` (one day:
+    ~1 GB per IMU position at 200 Hz); longer runs stream through :func:`simulate_chunks` (``sim_node``)."""
+    if scenario.duration_s > MAX_BATCH_DURATION_S:
+        raise ValueError(f"duration_s = {scenario.duration_s:.0f} s: a whole-run simulation is limited to "
+                         f"{MAX_BATCH_DURATION_S:.0f} s (it holds every sample in memory); stream longer runs "
+                         "with simulate_chunks or sim_node")
     res = SimulationResult.concatenate(list(simulate_chunks(scenario, chunk_s=scenario.segment_s,
                                                             progress=progress)))
     if scenario.seat is not None:
@@ -784,5 +798,6 @@ def load(path: str | Path) -> Scenario:
     return Scenario.from_yaml(path)
 
 
-__all__ = ["ALLOWED_RATES_HZ", "EFFECTS", "SOLVERS", "ImuSamples", "Scenario", "SimulationResult", "WheelPolygon",
+__all__ = ["ALLOWED_RATES_HZ", "EFFECTS", "MAX_BATCH_DURATION_S", "MAX_DURATION_S", "SOLVERS", "ImuSamples",
+           "Scenario", "SimulationResult", "WheelPolygon",
            "load", "simulate", "simulate_chunks"]

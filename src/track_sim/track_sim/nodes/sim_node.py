@@ -40,7 +40,8 @@ PARAMS = [
     Param("rate_factor", 1.0, "Train time per wall time: 1 = real time, 10 = ten times faster, 0 = as fast as possible",
           (0.0, 1000.0)),
     Param("chunk_s", 0.1, "Train time published per batch (s); one Odometry and one Clock per batch", (0.005, 10.0)),
-    Param("duration_s", 0.0, "Override of the scenario duration (s of train time); 0 = the scenario's", (0.0, 86400.0)),
+    Param("duration_s", 0.0, "Override of the scenario duration (s of train time); 0 = the scenario's",
+          (0.0, 31 * 86400.0)),
     Param("seed", -1, "Override of the scenario random seed; -1 = the scenario's", (-1, 2**31 - 1)),
     Param("publish_clock", True, "Publish /clock (train time) for use_sim_time consumers"),
     Param("publish_truth", False, "Publish the excitation truth on /train/excitation (std_msgs/String JSON) when "
