@@ -132,8 +132,8 @@ def test_published_stream_deterministic_and_equal_to_whole_route(monkeypatch):
     assert np.array_equal(ref.chainage_m, a.chainage_m)
     for p in a.imu:
         for x, y in ((ref.imu[p].acc_mps2, a.imu[p].acc_mps2), (ref.imu[p].gyro_radps, a.imu[p].gyro_radps)):
-            # the track differs by <= 1e-12 of its std (rounding); the lateral solver amplifies that
-            # rounding ~1e6-fold at 28-54 Hz (seen 2e-7 of the lateral std; vertical bit-identical)
+            # the track differs by <= 1e-12 of its std (rounding); the solver's float32 input cast turns a
+            # few of those into 1-ulp (6e-8) flips (seen 2e-7 of the lateral std; vertical bit-identical)
             assert np.all(np.max(np.abs(x - y), axis=0) <= 1e-6 * np.std(y, axis=0))
 
 
