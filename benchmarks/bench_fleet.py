@@ -17,7 +17,12 @@ What is timed, honestly:
 - CPU-seconds: this process during the serial run, each worker process during the parallel run
   (psutil); "projected" = serial CPU / the busiest worker's CPU, i.e. the speed-up on an idle
   2-core machine if the only losses were per-worker overheads and imbalance (not scheduler latency);
-- results identical to the serial run (windows, blocks, events, core summary, spectra).
+- results identical to the serial run (windows, blocks, events, core summary, spectra);
+- the machine's parallel capacity for this work, without Dask: the same bags analysed by one plain
+  process alone, then by two such processes at once (each the same work, started together on a
+  barrier): capacity = 2 x T_alone / T_together. 2.0 on two free cores; less when the two vCPUs
+  share a physical core or memory bandwidth, or when other work holds a core. Dask's speed-up can
+  not exceed it, so the row "Dask / capacity" separates the scheduler's losses from the machine's.
 
 The machine has 2 cores shared with other work, so the wall figure depends on the load at run
 time: the rows carry the 1-minute load average before and after.
@@ -122,6 +127,41 @@ def _parallel(bags: list[Path], m: Mapping, out: Path, make: Any, plain_order: b
     return {"t": t_par, "t_start": t_start, "res": res, "worker_cpu": wcpu}
 
 
+def _capacity_child(bags: list[str], barrier: Any, q: Any) -> None:
+    """One plain process of the capacity baseline: warm, wait for the others, analyse ``bags``."""
+    from comfort_nodes.analysis.offline import analyze_bag
+
+    analyze_bag(bags[0])
+    barrier.wait()
+    t = time.perf_counter()
+    for b in bags:
+        analyze_bag(b)
+    q.put(time.perf_counter() - t)
+
+
+def _together(bags: list[str], n: int) -> float:
+    """Wall time (s) of the slowest of ``n`` plain processes each analysing ``bags`` at the same time."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    barrier, q = ctx.Barrier(n), ctx.Queue()
+    procs = [ctx.Process(target=_capacity_child, args=(bags, barrier, q)) for _ in range(n)]
+    for p in procs:
+        p.start()
+    times = [q.get(timeout=600) for _ in procs]
+    for p in procs:
+        p.join()
+    return max(times)
+
+
+def parallel_capacity(bags: list[Path]) -> dict[str, float]:
+    """2 x T(one process alone) / T(two at once) on the same work (see the module docstring)."""
+    work = [str(b) for b in bags]
+    t1 = _together(work, 1)
+    t2 = _together(work, 2)
+    return {"t_alone_s": t1, "t_together_s": t2, "capacity": 2.0 * t1 / t2}
+
+
 def _same(a: list, b: list) -> bool:
     return all(x.windows == y.windows and x.blocks == y.blocks and x.events == y.events
                and x.core_summary == y.core_summary and x.spectra == y.spectra for x, y in zip(a, b, strict=True))
@@ -154,6 +194,14 @@ def run(quick: bool, ab: bool = False) -> list[dict]:
         rows.append({"figure": "projected idle speed-up: serial CPU / busiest worker CPU", "goal": "info",
                      "value": proj, "unit": "x", "baseline": cpu_serial, "ratio": sum(par["worker_cpu"]) / cpu_serial,
                      "pass": None, "worker_cpu_s": par["worker_cpu"]})
+        cap = parallel_capacity(bags[:3])
+        rows.append({"figure": "machine's parallel capacity for this work: 2 plain processes at once vs one alone "
+                               "(no Dask; 2.0 = two free cores)", "goal": "info", "value": cap["capacity"],
+                     "unit": "x", "baseline": cap["t_alone_s"], "ratio": cap["capacity"], "pass": None,
+                     "t_together_s": cap["t_together_s"]})
+        rows.append({"figure": "Dask speed-up / the machine's parallel capacity", "goal": "info",
+                     "value": sp / cap["capacity"], "unit": "x", "baseline": cap["capacity"],
+                     "ratio": sp / cap["capacity"], "pass": None})
         same = _same(serial, par["res"])
         rows.append({"figure": "parallel results identical to serial", "goal": "identical", "value": float(same),
                      "unit": "bool", "baseline": None, "ratio": None, "pass": same})
@@ -176,7 +224,8 @@ def main() -> None:
     ap.add_argument("--ab", action="store_true", help="also time the previous cluster setup in the same run")
     args = ap.parse_args()
     for r in run(args.quick, args.ab):
-        extra = {k: r[k] for k in ("baseline", "ratio", "worker_cpu_s", "t_parallel_s") if r.get(k) is not None}
+        extra = {k: r[k] for k in ("baseline", "ratio", "worker_cpu_s", "t_parallel_s", "t_together_s")
+                 if r.get(k) is not None}
         print(f"{r['figure']}: {r['value']:.3g} {r['unit']} (goal {r['goal']})  "
               f"{'PASS' if r['pass'] else ('FAIL' if r['pass'] is False else '')}  {extra}")
 
