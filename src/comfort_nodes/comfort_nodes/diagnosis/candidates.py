@@ -23,6 +23,7 @@ from .signatures import (
     order_spectrum,
     peak_in_band,
     smoothed_ratio_db,
+    wheel_order_prominence,
     wheel_orders,
 )
 
@@ -237,7 +238,11 @@ class WheelFlat(Candidate):
 
     def evidence(self, ctx: Context) -> Evidence:
         om, ob = ctx.orders()
-        e = wheel_orders(om, ob, ctx.bogies, ctx.max_order)
+        # the comb is counted on the lines' prominence over their own neighbourhood (measured minus
+        # simulated), not on the power excess: a simultaneous secondary-suspension or payload change
+        # reshapes the 0.5-15 Hz transmission smoothly and would lift or bury the low orders' power
+        # excess, but it scales a line and its background alike (signatures.wheel_order_prominence)
+        e = wheel_order_prominence(om, ob, ctx.bogies, ctx.max_order)
         j = int(np.argmax(np.sum(np.maximum(e, 0), axis=0)))
         ncomb = int(np.sum(e[:, j] > 3.0))
         fs = ctx.meas.fs_hz
@@ -252,7 +257,7 @@ class WheelFlat(Candidate):
         ev = Evidence(0.0, init={"wheelset": 2 * j, "bogie": p})
         ev.score = _sig((ncomb - 3.5) / 1.0) * (0.6 + 0.4 * _sig((km - ks - 0.3) / 0.3))
         (ev.for_ if ncomb > 3 else ev.against).append(
-            f"{ncomb} of {e.shape[0]} wheel orders raised > 3 dB over {p} (comb at v/(2πr) = {ctx.v / (2 * np.pi * ctx.r_wheel):.1f} Hz)")
+            f"{ncomb} of {e.shape[0]} wheel orders stand out > 3 dB more than in the simulation over {p} (comb at v/(2πr) = {ctx.v / (2 * np.pi * ctx.r_wheel):.1f} Hz)")
         (ev.for_ if km > ks + 0.5 else ev.against).append(f"kurtosis 15-100 Hz at {p}: measured {km:.1f}, simulated {ks:.1f}")
         return ev
 
@@ -277,7 +282,7 @@ def bending_shift(ctx: Context) -> float:
         return peak_in_band(ctx.f, 10 * np.log10(ndimage.uniform_filter1d(psd, 5) + 1e-30), lo, hi)[0]
 
     fb = peak(ctx.sp_b.psd[ref][:, 2], 6.0, 18.0)
-    return float(np.log(peak(ctx.sp_m.psd[ref][:, 2], fb * 0.65, fb * 1.35) / fb))
+    return float(np.log(peak(ctx.sp_m.psd[ref][:, 2], fb * 0.55, fb * 1.45) / fb))
 
 
 class Suspension(Candidate):
@@ -292,10 +297,9 @@ class Suspension(Candidate):
         ev = Evidence(_sig((absdev - 1.5) / 0.8))
         (ev.for_ if absdev > 1.5 else ev.against).append(f"rigid-mode band 0.6-6 Hz differs by {absdev:.1f} dB (mean |dB|)")
         ev.for_.append(f"car-body bounce peak: measured {fm:.2f} Hz, simulated {fs_:.2f} Hz")
-        bend = bending_shift(ctx)
-        ev.score *= 0.5 + 0.5 * _sig((0.08 - abs(bend)) / 0.04)
-        (ev.for_ if abs(bend) < 0.08 else ev.against).append(
-            f"first bending peak moved {100 * (np.exp(bend) - 1):+.0f} % (a stiffness change leaves it in place)")
+        bend = bending_shift(ctx)  # reported here; payload against suspension is decided after both are fitted
+        ev.for_.append(f"first bending peak moved {100 * (np.exp(bend) - 1):+.0f} % (a stiffness change leaves it in "
+                       "place; see the rigid-body family evidence)")
         return ev
 
     def fit(self, ctx: Context, ev: Evidence) -> FitResult:
@@ -319,10 +323,10 @@ class Payload(Candidate):
         rig = ctx.band_mean(0.6, 6.0, (1, 2))
         absdev = float(np.mean(np.abs(rig)))
         bend = bending_shift(ctx)
-        ev = Evidence(_sig((absdev - 1.5) / 0.8) * (0.5 + 0.5 * _sig((abs(bend) - 0.08) / 0.04)))
+        ev = Evidence(_sig((absdev - 1.5) / 0.8))
         (ev.for_ if absdev > 1.5 else ev.against).append(f"rigid-mode band 0.6-6 Hz differs by {absdev:.1f} dB (mean |dB|)")
-        (ev.for_ if bend < -0.08 else ev.against).append(
-            f"first bending peak moved {100 * (np.exp(bend) - 1):+.0f} % (payload lowers it with the rigid modes)")
+        ev.for_.append(f"first bending peak moved {100 * (np.exp(bend) - 1):+.0f} % (payload lowers it with the rigid "
+                       "modes; decided against suspension after both are fitted)")
         return ev
 
     def fit(self, ctx: Context, ev: Evidence) -> FitResult:
@@ -337,10 +341,29 @@ class Conicity(Candidate):
         z = float(np.mean(np.abs(ctx.band_mean(0.5, 8.0, (2,)))))
         ref = "centre" if "centre" in ctx.positions else ctx.positions[0]
         fm, _ = peak_in_band(ctx.f, ctx.ratio[ref][:, 1], 0.5, 8.0)
-        ev = Evidence(_sig((y - z - 1.5) / 0.8))
+        # the kinematic (Klingel) wavelength lambda_k = 2·pi·sqrt(r0·b/gamma) moved: the wheelsets' lateral
+        # resonance over chainage sits at another wavelength, so the lateral ratio swings from a deficit at
+        # the model's lambda_k to an excess at the true one (or the reverse) while the vertical, which does
+        # not see the conicity, stays flat; a suspension or payload change swings both axes alike
+        sw_y, f_hi_y, f_lo_y = self._swing(ctx, 1)
+        sw_z, _, _ = self._swing(ctx, 2)
+        ev = Evidence(max(_sig((y - z - 1.5) / 0.8), _sig((sw_y - sw_z - 6.0) / 1.5)))
         (ev.for_ if y > z + 1.5 else ev.against).append(f"lateral gap {y:.1f} dB against vertical {z:.1f} dB (0.5-8 Hz)")
+        (ev.for_ if sw_y > sw_z + 6 else ev.against).append(
+            f"lateral ratio swings {sw_y:.1f} dB (deficit at {f_lo_y:.2f} Hz = {ctx.v / f_lo_y:.1f} m, excess at {f_hi_y:.2f} Hz "
+            f"= {ctx.v / f_hi_y:.1f} m), vertical {sw_z:.1f} dB: {'a kinematic wavelength moved' if sw_y > sw_z + 6 else 'not a lateral-only resonance shift'}")
         ev.for_.append(f"largest lateral excess at {fm:.2f} Hz = wavelength {ctx.v / fm:.1f} m")
         return ev
+
+    @staticmethod
+    def _swing(ctx: Context, axis: int) -> tuple[float, float, float]:
+        """(max - min of the position-averaged, smoothed dB ratio over 0.5-8 Hz, f of the max, f of the min)."""
+        sel = (ctx.f >= 0.5) & (ctx.f <= 8.0)
+        if not np.any(sel):
+            return 0.0, float("nan"), float("nan")
+        r = ndimage.uniform_filter1d(np.mean([ctx.ratio[p][:, axis] for p in ctx.positions], axis=0), 5)[sel]
+        fs = ctx.f[sel]
+        return float(np.max(r) - np.min(r)), float(fs[int(np.argmax(r))]), float(fs[int(np.argmin(r))])
 
     def fit(self, ctx: Context, ev: Evidence) -> FitResult:
         return self._scalar(ctx, "scale", 0.25, 4.0)

@@ -14,7 +14,7 @@ import numpy as np
 
 from .align import Alignment, find_offset
 from .backend import Backend
-from .candidates import BY_KEY, LIBRARY, Context
+from .candidates import BY_KEY, LIBRARY, Context, bending_shift
 from .holdout import CheckRun, held_out, prepare_check, split_mask
 from .localise import BandGap, EventGap, SectionGap, band_gap, event_gap, section_gap, spectra
 from .recording import Recording
@@ -63,13 +63,17 @@ class Diagnosis:
     runner_up: list[dict] = field(default_factory=list)  # the conditional (given the best) stage, per candidate
     pair: CandidateResult | None = None  # the best pair tried (named or not); ``combination`` when named
     pair_rule: dict = field(default_factory=dict)  # the pair rule's evidence (see :func:`pair_evidence`)
+    alternative: str | None = None  # the other rigid-body explanation (see :func:`family_alternative`)
+    family: dict = field(default_factory=dict)  # rigid_family evidence: {"stage1": ..., "stage2": ...}
 
     @property
     def ranking(self) -> list[str]:
         """Effect keys, most likely first: the named effects (best, then its partner when the pair
         helps), then the other candidates by score."""
         named = self.identified
-        if named and self.pair is not None and self.combination is None:
+        if named and self.combination is None and self.alternative and self.alternative not in named:
+            named = named + [self.alternative]  # the other explanation of the same rigid-mode gap
+        elif named and self.pair is not None and self.combination is None:
             named = named + [k for k in self.pair.key.split("+") if k not in named]  # the runner-up, not named
         return named + [c.key for c in self.candidates if c.key not in named]
 
@@ -168,6 +172,49 @@ def pair_evidence(best: CandidateResult, pair: CandidateResult, residual_shrink:
             "named": bool(fit_ok and held_ok and beyond)}
 
 
+FAMILY = ("payload", "suspension")  # the rigid-body family: one gap, two explanations (see rigid_family)
+FAMILY_KC_TOLERANCE = 0.35  # k and c scaled alike within ±35 % (the pair rule's model-form argument)
+NO_BENDING_PRIOR = 0.65  # payload-like and no bending peak to decide by: the 1-parameter explanation
+
+
+def rigid_family(ctx: Context, k_scale: float, c_scale: float, bending_informative: bool) -> dict:
+    """Payload against secondary suspension, by the physics of the car body's rigid modes.
+
+    For the rigid car body m·z'' + c·(z' - u') + k·(z - u) = 0 a mass m·M is exactly a suspension with
+    k and c both scaled by 1/M: every rigid mode (bounce, pitch, sway, yaw: all go with k/m, k·l²/I)
+    moves down by sqrt(1/M) and keeps its damping ratio. So the rigid band alone cannot tell them apart
+    when the fitted suspension is payload-like (k ≈ c, within FAMILY_KC_TOLERANCE: two parameters each
+    known to ±15 %); a suspension with k and c scaled unequally is not (a damping change alone alters
+    peak heights and widths, not frequencies). What decides a payload-like gap is the first bending
+    mode: its modal mass is the car body's, so a payload M_eq = 1/sqrt(k·c) moves it by the same
+    sqrt(1/M_eq) (f = (4.730/L)²·sqrt(EI/mu)), while a suspension change leaves it where it is.
+    (The 1-D payload fit itself is not the judge: it moves the bending mode too, so a ±15 % error of the
+    model's bending frequency pulls its mass away from the rigid modes' one.)
+
+    Returns the weight of payload ``w`` (0..1) and the evidence: ``equivalent`` (k ≈ c), ``mass_eq``,
+    ``bend`` (measured log-shift of the bending peak), ``predicted`` (-0.5·log M_eq) and ``b`` (the
+    bending's vote; NO_BENDING_PRIOR when the user's model has no bending mode of its own to compare
+    with, e.g. when the mode was just fitted).
+    """
+    k, c = max(float(k_scale), 1e-3), max(float(c_scale), 1e-3)
+    equiv = _sig((np.log1p(FAMILY_KC_TOLERANCE) - abs(float(np.log(c / k)))) / 0.06)
+    m_eq = float(1.0 / np.sqrt(k * c))
+    pred = float(-0.5 * np.log(m_eq))
+    bend = float("nan")
+    b = NO_BENDING_PRIOR
+    if bending_informative:
+        bend = bending_shift(ctx)
+        if np.isfinite(bend):
+            b = _sig((abs(bend) - abs(bend - pred)) / 0.04)
+    w = float(equiv * b)
+    return {"w_payload": w, "equivalent": float(equiv), "mass_eq": m_eq, "bend": bend, "predicted": pred,
+            "b": float(b), "factor_payload": 0.25 + 0.75 * w, "factor_suspension": 0.25 + 0.75 * (1 - w)}
+
+
+def _sig(x: float) -> float:
+    return float(1 / (1 + np.exp(-x)))
+
+
 def tolerance_factor(key: str, params: dict, tolerance: float) -> float:
     """Down-weight a parameter-scaling candidate whose fitted change lies within the model's parameter
     tolerance (a ±15 % stiffness or mass error is ordinary model uncertainty, not an unmodelled effect)."""
@@ -221,10 +268,13 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
         results.append(CandidateResult(cand.key, cand.title, cand.kind, round(ev.score, 4), ev.for_, ev.against,
                                        _clean(fr.params), ctx.d0, fr.distance_db, red, _score(red, ev.score) * tol,
                                        fr.sim))
+    mode_hz = model_mode_hz(backend)
+    family = _apply_family(ctx, {r.key: r for r in results}, mode_hz is not None)
     results.sort(key=lambda r: -r.score)
     combo = None
     pair_red2 = 0.0
     runner_up: list[dict] = []
+    family2: dict = {}
     if len(results) >= 2 and results[0].score > 0.02 and results[0].sim is not None:
         best = results[0]
         assert best.sim is not None
@@ -232,6 +282,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
         ctx2 = Context(meas, best.sim, backend, x0, fit_mask, {best.key: best.params})
         top: CandidateResult | None = None
         conditional: list[tuple[float, str]] = []
+        stage2: list[tuple] = []
         for r in results[1:]:
             cand = BY_KEY[r.key]
             ev = cand.evidence(ctx2)
@@ -240,20 +291,34 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
                 continue
             fr = cand.fit(ctx2, ev)
             red2 = fr.reduction if fr.reduction is not None else ((ctx2.d0 - fr.distance_db) / ctx2.d0 if ctx2.d0 > 0 else 0.0)
+            stage2.append((r, ev, fr, float(red2)))
+        fam = {r.key: (fr, red2, ev) for r, ev, fr, red2 in stage2 if r.key in FAMILY}
+        fac2 = {"payload": 1.0, "suspension": 1.0}
+        fam_red = 0.0
+        if "suspension" in fam:  # the same physics given the best effect (bending uninformative when the mode was fitted)
+            sp = fam["suspension"][0].params
+            family2 = rigid_family(ctx2, float(sp.get("k_scale", 1.0)), float(sp.get("c_scale", 1.0)),
+                                   mode_hz is not None and best.key != "flexible_modes")
+            fac2 = {"payload": family2["factor_payload"], "suspension": family2["factor_suspension"]}
+            fam_red = max(v[1] for v in fam.values())
+        for r, ev, fr, red2 in stage2:
+            if r.key in FAMILY and len(fam) == 2:
+                red2 = fam_red  # one rigid-mode gap: the family's shrink, shared out by the physics (fac2)
             tol = tolerance_factor(r.key, fr.params, param_tolerance)
-            conditional.append((_score(red2, ev.score) * tol, r.key))
+            f2 = fac2.get(r.key, 1.0)
+            conditional.append((_score(red2, ev.score) * tol * f2, r.key))
             runner_up.append({"key": r.key, "signature_score": round(ev.score, 4), "fitted": True,
-                              "reduction": float(red2), "tolerance_factor": tol,
-                              "score": _score(red2, ev.score) * tol, "params": _clean(fr.params)})
+                              "reduction": float(red2), "tolerance_factor": tol, "family_factor": f2,
+                              "score": _score(red2, ev.score) * tol * f2, "params": _clean(fr.params)})
             if tol < 0.5:
                 continue
-            if red2 > PAIR_FIT_SHRINK and (top is None or _score(red2, ev.score) > top.score):
+            if red2 > PAIR_FIT_SHRINK and (top is None or _score(red2, ev.score) * f2 > top.score):
                 pair_red2 = float(red2)
                 red_tot = (ctx.d0 - fr.distance_db) / ctx.d0
                 top = CandidateResult(f"{best.key}+{r.key}", f"{best.title} + {r.title}", "combination",
                                       round(ev.score, 4), ev.for_, ev.against,
                                       {best.key: best.params, r.key: _clean(fr.params)}, ctx.d0, fr.distance_db,
-                                      red_tot, _score(red2, ev.score), fr.sim)
+                                      red_tot, _score(red2, ev.score) * f2, fr.sim)
         combo = top
         # greedy forward selection: the runner-up is the best candidate *given* the first one; the others
         # follow by their signature on the residual gap (their own unconditional scores are stale: part of
@@ -279,7 +344,42 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
     sig = speed_signature([(meas, base), *[(c.rec, c.base) for c in check_runs]], backend.wheel_radius_m)
     return Diagnosis(meas, base, al, x0, bands, sections, events, before, results, combo, sig, check_runs,
                      getattr(backend, "name", "backend"), getattr(backend, "n_sims", 0) - n0, backend.wheel_radius_m,
-                     runner_up, pair, rule)
+                     runner_up, pair, rule, family_alternative(results) if combo is None else None,
+                     {"stage1": family, "stage2": family2})
+
+
+def _apply_family(ctx: Context, by_key: dict[str, CandidateResult], bending_informative: bool) -> dict:
+    """Stage-1 arbitration of the rigid-body family (:func:`rigid_family`): scale the ranking scores of
+    payload and suspension when both were fitted; returns the evidence (empty when not applied)."""
+    p, s = by_key.get("payload"), by_key.get("suspension")
+    if p is None or s is None or not p.params or not s.params:
+        return {}
+    fam = rigid_family(ctx, float(s.params.get("k_scale", 1.0)), float(s.params.get("c_scale", 1.0)),
+                       bending_informative)
+    top = max(p.score, s.score)  # one rigid-mode gap, two explanations: the physics shares the family's score
+    p.score = top * fam["factor_payload"]
+    s.score = top * fam["factor_suspension"]
+    note = (f"rigid-body family: suspension fitted k x{s.params.get('k_scale', 1.0):.2f}, c x{s.params.get('c_scale', 1.0):.2f} "
+            f"(payload-like {fam['equivalent']:.2f}: M_eq = 1/sqrt(k·c) = {fam['mass_eq']:.2f}); bending peak moved "
+            f"{fam['bend']:+.3f} (log), payload predicts {fam['predicted']:+.3f}: weight of payload {fam['w_payload']:.2f}")
+    (p.evidence_for if fam["w_payload"] > 0.5 else p.evidence_against).append(note)
+    (s.evidence_for if fam["w_payload"] <= 0.5 else s.evidence_against).append(note)
+    return fam
+
+
+ALTERNATIVE_SHARE = 0.6  # the other family member explains >= 60 % of what the best one does, alone
+
+
+def family_alternative(results: list[CandidateResult]) -> str | None:
+    """The other member of the rigid-body family when the best is one of them and the other, fitted
+    alone, explains most of the same gap (a mass M and a suspension k = c = 1/M are one gap): it is
+    the most likely other explanation, ranked second when no second effect is named."""
+    if not results or results[0].key not in FAMILY:
+        return None
+    other = next((r for r in results if r.key in FAMILY and r.key != results[0].key), None)
+    if other is None or not other.params or results[0].fit_reduction <= 0:
+        return None
+    return other.key if other.fit_reduction >= ALTERNATIVE_SHARE * results[0].fit_reduction else None
 
 
 def _clean(params: dict) -> dict:

@@ -80,6 +80,18 @@ def wheel_orders(om: OrderSpectrum, os_: OrderSpectrum, positions: list[str], ma
     return np.array([[line_excess_db(om, os_, n, p) for p in positions] for n in range(1, max_order + 1)])
 
 
+def wheel_order_prominence(om: OrderSpectrum, os_: OrderSpectrum, positions: list[str], max_order: int) -> np.ndarray:
+    """prom[N-1, j] = prominence (dB) of integer order N over its surrounding ±1 order in the measured
+    order spectrum minus the same in the simulated one, at positions[j], vertical axis.
+
+    A line against its own neighbourhood: a broadband change of the transmission (a secondary suspension
+    or payload change reshapes 0.5-15 Hz smoothly) scales the line and its background alike and leaves
+    this at ~0 dB, whereas a wheel-fixed source (impacts once per revolution: a comb at every order; a
+    polygon: one order) raises it."""
+    return np.array([[line_prominence_db(om, n, p) - line_prominence_db(os_, n, p) for p in positions]
+                     for n in range(1, max_order + 1)])
+
+
 def peak_in_band(f: np.ndarray, ratio_db: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
     """(frequency, dB) of the largest ratio within lo-hi Hz."""
     sel = (f >= lo) & (f <= hi)

@@ -1,0 +1,200 @@
+"""Physics of the rigid-body family, the flat's comb and the kinematic wavelength (issue 7 follow-up).
+
+Oracles, none written here: (1) for a rigid car body m·z'' + c·(z' - u') + k·(z - u) = 0, a mass m·M
+is the same equation as k and c both scaled by 1/M (divide by M), so the reference model's car body
+must give the same rigid-band response both ways, and its first bending frequency
+f = (4.730/L)²·sqrt(EI/mu) must move by sqrt(1/M) with the mass and stay with the suspension;
+(2) an impact once per wheel revolution is a comb at every integer order (Fourier series of a periodic
+impulse train), which a smooth change of the transmission scales together with its background;
+(3) the kinematic wavelength lambda_k = 2·pi·sqrt(r0·b/gamma) of the wheelset's lateral motion moves
+with the conicity, which the vertical does not see.
+Synthetic fixtures as in test_gap_signatures.py (band-limited noise, lines, impulses).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from comfort_nodes.diagnosis import surrogate as sg
+from comfort_nodes.diagnosis.candidates import BY_KEY, Context
+from comfort_nodes.diagnosis.diagnose import rigid_family
+from comfort_nodes.diagnosis.holdout import split_mask
+from comfort_nodes.diagnosis.localise import spectra
+from comfort_nodes.diagnosis.recording import POSITIONS, Recording
+
+FS, R0, T_S = 256.0, 0.46, 40.0
+N = int(T_S * FS)
+T = np.arange(N) / FS
+V = 30.0 * (1 + 0.04 * np.sin(2 * np.pi * T / 37.0))
+X = 300.0 + np.concatenate([[0.0], np.cumsum(0.5 * (V[1:] + V[:-1]) / FS)])
+
+
+class _Backend:
+    name = "fixture"
+    wheel_radius_m = R0
+    wheelset_bogie = (0, 0, 1, 1)
+
+    def supports(self, key: str) -> bool:
+        return True
+
+
+def _band_noise(rng: np.random.Generator, lo: float, hi: float, rms: float) -> np.ndarray:
+    sos = signal.butter(2, [lo, hi], "bandpass", fs=FS, output="sos")
+    x = signal.sosfiltfilt(sos, rng.normal(size=N))
+    return x * rms / x.std()
+
+
+def _base(seed: int = 0) -> dict[str, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    out = {}
+    for p in POSITIONS:
+        a = np.column_stack([_band_noise(rng, 0.3, 60, 0.02), _band_noise(rng, 0.3, 30, 0.05) + _band_noise(rng, 0.5, 2, 0.05),
+                             _band_noise(rng, 0.3, 60, 0.05) + _band_noise(rng, 0.7, 2, 0.1)])
+        a[:, 2] += 9.81
+        out[p] = a + rng.normal(0, 3e-4 * np.sqrt(FS / 2), a.shape)
+    return out
+
+
+def _ctx(meas_acc: dict, base_acc: dict) -> Context:
+    meas = Recording(T, V, X, meas_acc, "meas")
+    return Context(meas, Recording(T, V, X, base_acc, "base"), _Backend(), 300.0, split_mask(meas))
+
+
+def _shape(a: np.ndarray, gain) -> np.ndarray:  # noqa: ANN001
+    """Filter the zero-mean part of ``a`` by the real gain(f) (a smooth change of the transmission)."""
+    m = a.mean()
+    f = np.fft.rfftfreq(len(a), 1 / FS)
+    return np.fft.irfft(np.fft.rfft(a - m) * gain(f), len(a)) + m
+
+
+def _comb(amplitude: float) -> np.ndarray:
+    theta = (X + 10.25) / R0  # leading wheelset of the front bogie
+    imp = np.zeros(N)
+    imp[np.nonzero(np.diff(np.floor(theta / (2 * np.pi))) > 0)[0]] = amplitude
+    b, a = signal.butter(2, [20, 90], "bandpass", fs=FS)
+    return signal.lfilter(b, a, imp)
+
+
+@pytest.mark.parametrize("gain_db", [+8.0, -8.0])
+def test_flat_comb_is_found_under_a_rigid_band_change(gain_db: float) -> None:
+    """A suspension change reshapes the transmission smoothly (here ±8 dB over 0.5-40 Hz on every
+    position): alone it is no flat; with a weak once-per-revolution comb over the front bogie the flat
+    is found, its bogie named."""
+    base = _base()
+    g = 10 ** (gain_db / 20)
+
+    def gain(f: np.ndarray) -> np.ndarray:
+        return 1 + (g - 1) / (1 + (f / 40.0) ** 4)
+
+    changed = {p: np.column_stack([_shape(a[:, k], gain) for k in range(3)]) for p, a in base.items()}
+    alone = BY_KEY["wheel_flat"].evidence(_ctx(changed, base))
+    assert alone.score < 0.3
+    meas = {p: a.copy() for p, a in changed.items()}
+    meas["front_bogie"][:, 2] += _comb(1.0)
+    ev = BY_KEY["wheel_flat"].evidence(_ctx(meas, base))
+    assert ev.score > 0.6
+    assert ev.init["bogie"] == "front_bogie"
+
+
+def _resonance(f0: float, zeta: float = 0.15):  # noqa: ANN202
+    def h(f: np.ndarray) -> np.ndarray:
+        r = f / f0
+        return 1 / np.sqrt((1 - r**2) ** 2 + (2 * zeta * r) ** 2)
+    return h
+
+
+def test_conicity_moves_the_lateral_resonance_only() -> None:
+    """The kinematic resonance moved from 1.8 Hz (v/lambda_k) to 3.0 Hz in the lateral only: conicity;
+    the same change on both axes (a rigid-body change) is not."""
+    base = _base()
+    h0, h1 = _resonance(1.8), _resonance(3.0)
+
+    def ratio(f: np.ndarray) -> np.ndarray:
+        return h1(f) / h0(f)
+
+    lat = {p: np.column_stack([a[:, 0], _shape(a[:, 1], ratio), a[:, 2]]) for p, a in base.items()}
+    ev = BY_KEY["conicity"].evidence(_ctx(lat, base))
+    assert ev.score > 0.8
+    both = {p: np.column_stack([a[:, 0], _shape(a[:, 1], ratio), _shape(a[:, 2], ratio)]) for p, a in base.items()}
+    assert BY_KEY["conicity"].evidence(_ctx(both, base)).score < 0.3
+
+
+def _run(scn: sg.SurrogateScenario) -> Recording:
+    t = np.arange(0, 30.0, 1 / scn.fs_hz)
+    return sg.simulate(scn, t, np.full_like(t, 30.0), 400.0, noise_seed=1)
+
+
+def _levels_db(rec: Recording, axis: int, lo: float, hi: float) -> np.ndarray:
+    sp = spectra(rec)
+    sel = (sp.f_hz >= lo) & (sp.f_hz <= hi)
+    return 10 * np.log10(sp.psd["centre"][sel, axis])
+
+
+def test_payload_is_a_suspension_scaled_alike_for_the_rigid_car_body() -> None:
+    """Reference model, rigid car body, no sensor noise: payload M = 1.5 against k and c x 1/1.5: the
+    rigid band (0.5-4 Hz) of the car-body centre agrees within 1 dB on both axes (the remaining
+    difference is the bogies' reaction: the suspension force differs by M); against k x 1/1.5 alone
+    (c unchanged) it does not."""
+    user = sg.SurrogateScenario(track_seed=3, route_length_m=2000.0, base_noise_mps2_rthz=0.0)
+    user.effects.flexible = False
+    pay, sus, stiff = user.copy(), user.copy(), user.copy()
+    pay.effects.payload_scale = 1.5
+    sus.effects.k2_scale = sus.effects.c2_scale = 1 / 1.5
+    stiff.effects.k2_scale = 1 / 1.5
+    rp, rs, rk = _run(pay), _run(sus), _run(stiff)
+    for axis in (1, 2):
+        d = _levels_db(rp, axis, 0.5, 4.0) - _levels_db(rs, axis, 0.5, 4.0)
+        assert float(np.sqrt(np.mean(d**2))) < 1.0
+        dk = _levels_db(rp, axis, 0.5, 4.0) - _levels_db(rk, axis, 0.5, 4.0)
+        assert float(np.sqrt(np.mean(dk**2))) > 2.0
+
+
+def _bending_peak_hz(rec: Recording) -> float:
+    sp = spectra(rec)
+    sel = (sp.f_hz > 6.0) & (sp.f_hz < 16.0)
+    return float(sp.f_hz[sel][int(np.argmax(sp.psd["centre"][sel, 2]))])
+
+
+def test_bending_moves_with_the_mass_not_with_the_suspension() -> None:
+    """f_bend = (4.730/L)²·sqrt(EI/mu): x sqrt(1/M) with payload M; a secondary suspension change
+    leaves it (within 5 %: the peak of the mode coupled to the bogies through the secondary
+    suspension, read on a 1/8 Hz grid)."""
+    user = sg.SurrogateScenario(track_seed=3, route_length_m=2000.0, base_noise_mps2_rthz=0.0)
+    f0 = _bending_peak_hz(_run(user))
+    pay, sus = user.copy(), user.copy()
+    pay.effects.payload_scale = 1.5
+    sus.effects.k2_scale = sus.effects.c2_scale = 1 / 1.5
+    assert _bending_peak_hz(_run(pay)) == pytest.approx(f0 / np.sqrt(1.5), rel=0.05)
+    assert _bending_peak_hz(_run(sus)) == pytest.approx(f0, rel=0.05)
+
+
+def _bending_fixture(f_meas: float) -> Context:
+    rng = np.random.default_rng(6)
+    base = _base()
+
+    def mode(f0: float) -> np.ndarray:
+        w0 = 2 * np.pi * f0
+        b, a = signal.bilinear([w0**2], [1, 2 * 0.03 * w0, w0**2], FS)
+        q = signal.lfilter(b, a, rng.normal(size=N))
+        return 0.12 * q / q.std()
+
+    qb, qm = mode(10.5), mode(f_meas)
+    b_acc = {p: a + np.column_stack([np.zeros(N), np.zeros(N), qb]) for p, a in base.items()}
+    m_acc = {p: a + np.column_stack([np.zeros(N), np.zeros(N), qm]) for p, a in base.items()}
+    return _ctx(m_acc, b_acc)
+
+
+def test_rigid_family_decides_by_k_c_equality_and_the_bending_peak() -> None:
+    m = 1.5
+    # k and c scaled alike: payload-like; the bending peak moved by sqrt(1/M): payload
+    w = rigid_family(_bending_fixture(10.5 / np.sqrt(m)), 1 / m, 1 / m, True)
+    assert w["equivalent"] > 0.95 and w["mass_eq"] == pytest.approx(m)
+    assert w["w_payload"] > 0.8
+    # payload-like rigid band but the bending peak in place: suspension
+    assert rigid_family(_bending_fixture(10.5), 1 / m, 1 / m, True)["w_payload"] < 0.2
+    # stiffness alone (c unchanged): no payload can do that, whatever the bending says
+    assert rigid_family(_bending_fixture(10.5 / np.sqrt(m)), 0.5, 1.0, True)["w_payload"] < 0.05
+    # no bending mode to compare with: the one-parameter explanation is preferred, not certain
+    assert 0.5 < rigid_family(_bending_fixture(10.5), 1 / m, 1 / m, False)["w_payload"] < 0.7
