@@ -115,3 +115,24 @@ def test_health_counts_equal_the_full_tests() -> None:
             h.update(t, acc, [None] * n, 156.9, 1.5, 10**9)
             full(ref, t, acc, 156.9, 1.5, 10**9)
             assert (h.nan, h.saturated, h.clock_jumps, h.gaps) == (ref["nan"], ref["sat"], ref["jumps"], ref["gaps"])
+
+
+def test_discrete_events_are_published_but_not_kept_as_latest_comfort_values() -> None:
+    """A DiscreteEvent goes out on /comfort/events as its JSON (the bytes rclpy would make for a
+    std_msgs/String) and does not overwrite the per-position comfort values shown in /diagnostics."""
+    from types import SimpleNamespace
+
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    from comfort_nodes.nodes.monitor_node import ComfortMonitor
+
+    mon = ComfortMonitor.__new__(ComfortMonitor)   # only the state _publish_record touches
+    sent: list[bytes] = []
+    mon.events_pub = SimpleNamespace(publish=sent.append)
+    mon.latest = {"centre": {"cc_y": 0.21}}
+    rec = {"type": "DiscreteEvent", "position": "centre", "axis": "y", "value": 0.62, "t_peak_ns": 7}
+    text = mon._publish_record(rec)
+    assert json.loads(text) == rec
+    assert sent == [serialize_message(String(data=text))]
+    assert mon.latest == {"centre": {"cc_y": 0.21}}

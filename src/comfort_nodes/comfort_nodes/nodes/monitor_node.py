@@ -814,15 +814,19 @@ class ComfortMonitor:
     def _publish_record(self, rec: dict[str, Any]) -> str | None:
         """Publish one record on its topic(s); returns its JSON text if one was published. JSON
         records go out pre-serialized (:func:`string_cdr`: the bytes rclpy would produce)."""
-        pos = str(rec.get("position"))
         rtype = str(rec.get("type", "record"))
+        if rtype == "DiscreteEvent":  # the many per-peak records: one JSON message each, not in ``latest``
+            text = dumps(rec)
+            self.events_pub.publish(string_cdr(text))
+            return text
+        pos = str(rec.get("position"))
         published_triple = False
         for prefix, keys in _TRIPLES:
             if keys[0] in rec and keys[1] in rec and keys[2] in rec:
                 self._publish_vector(pos, prefix, rec, keys)
                 published_triple = True
         text = None
-        if "event" in rtype.lower():
+        if "event" in rtype.lower():  # event statistics
             text = dumps(rec)
             self.events_pub.publish(string_cdr(text))
         elif not published_triple or any(k in rec for k in ("n_mv", "a_v", "n_va", "n_vd")):
