@@ -121,8 +121,35 @@ def soak_scenario(work: Path, positions: list[str] | None) -> str:
     return str(path)
 
 
+#: history depth of every subscription and publisher in the soak (the monitor's and recorder's reader queues)
+QOS_DEPTH = 20000
+
+
+def env_domain() -> int | None:
+    """``ROS_DOMAIN_ID`` of this process if set (the soak's nodes then use it), else None."""
+    v = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    return int(v) if v.isdigit() else None
+
+
+def split_times(log: str, t0_epoch: float) -> list[list[float]]:
+    """[[suite time s, finishing s]] of the recorder's file splits, from its log lines
+    ``[INFO] [EPOCH] [comfort_recorder]: split: file N started ... finished in X ms``."""
+    out = []
+    for ln in log.splitlines():
+        if "split: file" not in ln:
+            continue
+        try:
+            epoch = float(ln.split("[")[2].split("]")[0])
+            ms = float(ln.split("finished in ")[1].split()[0])
+        except (IndexError, ValueError):
+            continue
+        out.append([round(epoch - t0_epoch, 1), ms / 1e3])
+    return out
+
+
 def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2.0,
-         domain: int | None = None, positions: list[str] | None = None) -> tuple[list[dict], dict[str, Any]]:
+         domain: int | None = None, positions: list[str] | None = None, split_bytes: int = SPLIT_BYTES,
+         qos_depth: int = QOS_DEPTH) -> tuple[list[dict], dict[str, Any]]:
     from tqdm import tqdm
 
     from comfort_nodes.analysis.offline import analyze_bag
@@ -131,16 +158,17 @@ def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2
     work.mkdir(parents=True, exist_ok=True)
     scenario = soak_scenario(work, positions)
     bag = work / "bags" / "soak"
-    with fk.Suite(work, domain or fk.domain_for("soak")) as s:
+    with fk.Suite(work, domain if domain is not None else fk.domain_for("soak")) as s:
+        t0_epoch = time.time() - (time.monotonic() - s.t0)  # epoch of the suite's time origin
         mon = s.node("monitor", "monitor_node", {"reliable": True, "summary_file": str(work / "monitor_summary.json"),
-                                                 "qos_depth": 20000})
+                                                 "qos_depth": qos_depth})
         rec = s.node("recorder", "recorder_node", {"output_dir": str(work / "bags"), "bag_name": "soak",
-                                                   "qos_depth": 20000, "max_bag_size_bytes": SPLIT_BYTES})
+                                                   "qos_depth": qos_depth, "max_bag_size_bytes": split_bytes})
         time.sleep(2.0)
         sim = s.node("sim", "sim_node", {**({"scenario": scenario} if scenario else {}),
                                          "rate_factor": rate_factor, "duration_s": train_s, "reliable": True,
                                          "wait_for_subscribers": 2, "wait_timeout_s": 60.0, "linger_s": 3.0,
-                                         "qos_depth": 20000})
+                                         "qos_depth": qos_depth})
         wall0 = time.monotonic()
         last = wall0
         with tqdm(total=None, desc="soak (wall s)", unit="s", disable=not sys.stderr.isatty()) as bar:
@@ -172,8 +200,10 @@ def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2
         g, _, _ = fk.rss_growth(samples, (samples[0][0] if samples else 0.0) + warm)
         growth[p.name] = g
     plot_rss(procs, work / "soak_rss.png", warm)
+    splits = split_times(rec.log_text(), t0_epoch)
     (work / "soak_rss.json").write_text(json.dumps(  # the series behind the figure, to locate a creep later
-        {"warmup_s": warm, "rss": {p.name: [[round(t, 1), r] for t, r in p.rss] for p in procs}}))
+        {"warmup_s": warm, "split_bytes": split_bytes, "qos_depth": qos_depth, "domain": s.domain,
+         "splits": splits, "rss": {p.name: [[round(t, 1), r] for t, r in p.rss] for p in procs}}))
     live = json.loads((work / "monitor_summary.json").read_text()).get("pipeline", {}) \
         if (work / "monitor_summary.json").exists() else {}
     t0 = time.perf_counter()
@@ -187,6 +217,8 @@ def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2
             "positions": positions or "default (5)", "acceleration": accel, "rss_growth": growth,
             "rss_mb_end": {p.name: (p.rss[-1][1] / 2**20 if p.rss else None) for p in procs},
             "live_vs_offline_max_rel": worst, "differences": notes[:10], "offline_analysis_s": offline_s,
+            "split_bytes": split_bytes, "qos_depth": qos_depth, "splits": len(splits),
+            "split_finish_s_max": max((x[1] for x in splits), default=None),
             "recorder_exit": rc_rec, "monitor_exit": rc_mon, "png": str(work / "soak_rss.png")}
     g_max = max((g for g in growth.values() if not math.isnan(g)), default=math.nan)
     rows = [
@@ -203,13 +235,15 @@ def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2
 
 
 def run(quick: bool, hours: float | None = None, rate_factor: float = 0.0, out: Path | None = None,
-        positions: list[str] | None = None) -> list[dict]:
+        positions: list[str] | None = None, split_bytes: int = SPLIT_BYTES, qos_depth: int = QOS_DEPTH,
+        domain: int | None = None) -> list[dict]:
     if hours is None:  # COMFORT_SOAK_HOURS lets run_all.py bound the full run (24 h takes ~1.5 h of wall time)
         hours = float(os.environ.get("COMFORT_SOAK_HOURS", "24"))
     h = 20.0 / 60.0 if quick else hours
     work = Path(out) if out else Path(tempfile.mkdtemp(prefix="bench_soak_"))
     try:
-        rows, info = soak(work, h, rate_factor, positions=positions)
+        rows, info = soak(work, h, rate_factor, positions=positions, split_bytes=split_bytes, qos_depth=qos_depth,
+                          domain=domain)
         print(json.dumps(info, indent=1, default=str))
     finally:
         if out is None:
@@ -225,8 +259,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="keep the bag, logs and soak_rss.png here")
     ap.add_argument("--positions", nargs="+", default=None, metavar="POS",
                     help="IMU positions of the default scenario to simulate (default: all five)")
+    ap.add_argument("--split-bytes", type=int, default=SPLIT_BYTES,
+                    help=f"recorder max_bag_size_bytes (default {SPLIT_BYTES} = 1 GiB)")
+    ap.add_argument("--qos-depth", type=int, default=QOS_DEPTH,
+                    help=f"history depth of sim, monitor and recorder (default {QOS_DEPTH})")
+    ap.add_argument("--domain", type=int, default=None,
+                    help="ROS_DOMAIN_ID of the nodes (default: this process's ROS_DOMAIN_ID, else one from the pid)")
     a = ap.parse_args(argv)
-    rows = run(a.quick, a.hours, a.rate_factor, a.out, a.positions)
+    domain = a.domain if a.domain is not None else env_domain()
+    rows = run(a.quick, a.hours, a.rate_factor, a.out, a.positions, a.split_bytes, a.qos_depth, domain)
     print("\n| figure | goal | value | unit | baseline | ratio | pass |\n|---|---|---|---|---|---|---|")
     for r in rows:
         print("| " + " | ".join(f"{r[k]:.4g}" if isinstance(r[k], float) else str(r[k]) for k in

@@ -360,6 +360,18 @@ class McapFileWriter:
         # one file's index (~1 MiB per hour of log time at the 0.5 s flush interval).
         self._chunk_index_records = bytearray()
         self.metadata_indexes = []
+        self._release()
+
+    def _release(self) -> None:
+        """Drop what only an open file needs. The compressor matters: a ``zstandard.ZstdCompressor`` holds
+        its native context (~0.8 MiB after the first chunk), and BagWriter keeps every finished file for
+        ``metadata.yaml``, so each split added 0.84 MiB of RSS for good (60 splits in-process: +45 MiB)."""
+        self._compress = None
+        self._reset_chunk()
+        # Schema and Channel records are in the summary; a finished file keeps only its counts (the IMU schema
+        # text alone is ~4 KiB: with the default hourly split that was ~5 KiB a file, ~45 MiB a year)
+        self.schemas = {}
+        self.channels = {}
 
     def finish_after_error(self, metadata: Sequence[tuple[str, dict[str, str]]] = ()) -> bool:
         """After a failed write: drop the open chunk, truncate to the good offset, try to finish.
@@ -390,6 +402,7 @@ class McapFileWriter:
             except OSError:
                 pass
             self._fd = None
+            self._release()
         return finished
 
     def file_info(self) -> FileInfo:
@@ -463,6 +476,9 @@ class BagWriter:
         self._pending_since = 0.0
         self._file_first_log: int | None = None
         self._last_topic = ""
+        #: file splits so far, and the wall time (s) the last one held the writer (finishing the old file)
+        self.rollover_count = 0
+        self.last_rollover_s = 0.0
         self.path.mkdir(parents=True)
         self._file = self._open_file(0)
         self._stop = threading.Event()
@@ -509,11 +525,14 @@ class BagWriter:
         return [("rosbag2", {"serialized_metadata": serialized_metadata(self.info()), "ros_distro": "jazzy"})]
 
     def _rollover(self) -> None:
+        t0 = time.perf_counter()
         old = self._file
         old.flush_chunk()  # so that the rosbag2 record counts every message of the file
         old.finish(self._metadata_records())
         self._done_files.append(old)
         self._file = self._open_file(len(self._done_files))
+        self.rollover_count += 1
+        self.last_rollover_s = time.perf_counter() - t0
 
     # -- public API ------------------------------------------------------------------------------
     def add_topic(

@@ -16,8 +16,11 @@
 * ``bag_name`` is one directory name: a path separator, ``..`` or an absolute path is refused
   (ValueError naming the parameter), so nothing is written outside ``output_dir``.
 * Resident memory: freed C heap is returned to the OS every 30 s (``malloc_trim``, from the
-  diagnostics timer; one trim gave back 19 MiB in a soak). The 24 h soak still rose 8.2 %, with a step
-  at the file split: see docs/notes/reliability.md.
+  diagnostics timer; one trim gave back 19 MiB in a soak). The step at each file split (+0.84 MiB) was
+  the finished file's zstd context, kept with the file; the writer now drops it (docs/notes/reliability.md).
+* Each split is logged (``split: file N started; the previous file finished in X ms; largest queue batch
+  ...``): how long finishing the old file held the writer, and the largest backlog one callback drained
+  from DDS in that diagnostics period and in the periods before (bench_soak.py reads these lines).
 * Write failure (disk full, I/O error): the writer leaves the bag readable up to its last chunk and
   raises one :class:`~comfort_nodes.io.mcap_writer.BagWriteError`; the recorder logs it once,
   publishes an ERROR status on ``/diagnostics``, stops recording and exits with
@@ -125,6 +128,11 @@ class Recorder:
         self.diag_pub: Any = None
         #: freed C heap back to the OS every 30 s (track_sim.nodes.heap)
         self.trimmer = HeapTrimmer(30.0)
+        #: largest number of messages one callback took from a reader queue in this diagnostics period, and
+        #: in every period so far that logged no split (the backlog DDS held: a stalled callback shows here)
+        self.max_batch = 0
+        self.max_batch_steady = 0
+        self._splits_logged = 0
         self.log.info(f"recording into {self.bag_dir}")
         self.discover()
         node.create_timer(p["discovery_period_s"], self.discover)
@@ -175,12 +183,16 @@ class Recorder:
 
         try:
             self._write(topic, raw, info)
+            n = 1
             with sub.handle:  # drain everything already queued for this topic
                 while True:
                     taken = sub.handle.take_message(cls, True)
                     if taken is None:
                         break
                     self._write(topic, taken[0], taken[1])
+                    n += 1
+            if n > self.max_batch:
+                self.max_batch = n
         except BagWriteError as exc:
             self.fail(str(exc))
 
@@ -208,6 +220,15 @@ class Recorder:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
         self.trimmer.maybe_trim()
+        splits = getattr(self.writer, "rollover_count", 0)
+        if splits != self._splits_logged:
+            self._splits_logged = splits
+            self.log.info(f"split: file {splits} started; the previous file finished in "
+                          f"{1e3 * self.writer.last_rollover_s:.1f} ms; largest queue batch in this period "
+                          f"{self.max_batch} messages (periods without a split: {self.max_batch_steady})")
+        else:
+            self.max_batch_steady = max(self.max_batch_steady, self.max_batch)
+        self.max_batch = 0
         if self.failure is None:
             self.check_writer()  # may call back here with the failure set
             if self.failure is not None:
