@@ -147,6 +147,17 @@ def split_times(log: str, t0_epoch: float) -> list[list[float]]:
     return out
 
 
+def rss_kinds(pid: int) -> tuple[int, int, int] | None:
+    """(RssAnon, RssFile, RssShmem) in KiB of ``pid`` from /proc (Linux), None if unreadable. Tells heap
+    growth (anon) from library pages (file) and the DDS shared-memory segments mapped by a reader (shmem)."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            kv = {ln.split(":")[0]: ln.split()[1] for ln in f if ln.startswith("Rss")}
+        return int(kv["RssAnon"]), int(kv["RssFile"]), int(kv["RssShmem"])
+    except (OSError, KeyError, IndexError, ValueError):
+        return None
+
+
 def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2.0,
          domain: int | None = None, positions: list[str] | None = None, split_bytes: int = SPLIT_BYTES,
          qos_depth: int = QOS_DEPTH) -> tuple[list[dict], dict[str, Any]]:
@@ -171,9 +182,14 @@ def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2
                                          "qos_depth": qos_depth})
         wall0 = time.monotonic()
         last = wall0
+        kinds: dict[str, list[list[float]]] = {}
         with tqdm(total=None, desc="soak (wall s)", unit="s", disable=not sys.stderr.isatty()) as bar:
             while sim.alive():
                 s.sample()
+                for p in s.procs:
+                    k = rss_kinds(p.pid) if p.alive() else None
+                    if k is not None:
+                        kinds.setdefault(p.name, []).append([round(time.monotonic() - s.t0, 1), *k])
                 time.sleep(sample_s)
                 now = time.monotonic()
                 bar.update(now - last)
@@ -203,7 +219,8 @@ def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2
     splits = split_times(rec.log_text(), t0_epoch)
     (work / "soak_rss.json").write_text(json.dumps(  # the series behind the figure, to locate a creep later
         {"warmup_s": warm, "split_bytes": split_bytes, "qos_depth": qos_depth, "domain": s.domain,
-         "splits": splits, "rss": {p.name: [[round(t, 1), r] for t, r in p.rss] for p in procs}}))
+         "splits": splits, "rss": {p.name: [[round(t, 1), r] for t, r in p.rss] for p in procs},
+         "rss_kinds_kib": {"columns": ["t_s", "anon", "file", "shmem"], **kinds}}))
     live = json.loads((work / "monitor_summary.json").read_text()).get("pipeline", {}) \
         if (work / "monitor_summary.json").exists() else {}
     t0 = time.perf_counter()
