@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from comfort_nodes.analysis.offline import BagResult
 
@@ -19,6 +20,8 @@ N_BANDS = ((0.0, 1.5, "#d8f0d0", "very comfortable"), (1.5, 2.5, "#eef6c8", "com
            (2.5, 3.5, "#fbefc4", "medium"), (3.5, 4.5, "#f8d6cc", "uncomfortable"),
            (4.5, math.inf, "#efb8b8", "very uncomfortable"))
 AXIS_COLOURS = {"x": "#1f77b4", "y": "#d62728", "z": "#2ca02c"}
+MAX_BARS = 600
+"""N_MV blocks drawn as bars up to this many (50 h of 3 positions); more as one step line per position."""
 
 
 def _plt() -> Any:
@@ -38,50 +41,101 @@ def _bands(ax: Any, bands: tuple[tuple[float, float, str, str], ...], top: float
     ax.set_ylim(0, top)
 
 
+ENVELOPE_BINS = 2000
+"""Bins per line of the C_C figures: a long log is drawn from the first, last, smallest and largest value
+(and the first invalid one) of each of ~2000 runs of consecutive windows (M4 decimation), ~4 points per
+pixel column of the 900-pixel plot, so every peak and gap still shows (a 92-hour log has 332k windows a
+line; drawing them all cost ~100 MB and seconds of rendering, every N-th point lost the peaks)."""
+
+
+def envelope_index(y: npt.NDArray[np.float64], bins: int = ENVELOPE_BINS) -> npt.NDArray[np.intp]:
+    """Indices (increasing) of the points of ``y`` that draw the same line at ``bins`` bins: per bin of
+    consecutive points its first, last, smallest, largest and first non-finite point (a line break)."""
+    n = int(y.shape[0])
+    if n <= 5 * bins:
+        return np.arange(n)
+    c = -(-n // bins)  # points per bin
+    nb = -(-n // c)
+    yy = np.full(nb * c, np.nan)
+    yy[:n] = y
+    yy = yy.reshape(nb, c)
+    fin = np.isfinite(yy)
+    base = np.arange(nb) * c
+    lo = base + np.where(fin, yy, np.inf).argmin(axis=1)
+    hi = base + np.where(fin, yy, -np.inf).argmax(axis=1)
+    nf = base + (~fin).argmax(axis=1)
+    idx = np.concatenate([base, np.minimum(base + c - 1, n - 1), lo, hi, nf[~fin.all(axis=1)]])
+    return np.unique(idx[idx < n])
+
+
+def _groups(store: Any) -> list[tuple[tuple[Any, Any], npt.NDArray[np.intp]]]:
+    """((position, kind), row indices) in order of first appearance (RecordStore.first_seen: from the
+    interned codes, no object array of every row)."""
+    return [(k, np.flatnonzero(m)) for k, m in store.first_seen("position", "kind", defaults=("", "P"))]
+
+
 def _positions(res: BagResult) -> list[tuple[str, str]]:
-    w = res.windows
-    if not len(w):
-        return []
-    pos, kind = w.column("position", ""), w.column("kind", "P")
-    return list(dict.fromkeys(zip(pos.tolist(), kind.tolist(), strict=True)))
+    return [k for k, _ in _groups(res.windows)]
+
+
+def _spans(x: npt.NDArray[np.float64], bad: npt.NDArray[np.bool_], merge: float) -> list[tuple[float, float]]:
+    """(start, end) x of the runs of ``bad`` points; runs closer than ``merge`` are drawn as one."""
+    d = np.diff(np.concatenate([[0], bad.astype(np.int8), [0]]))
+    out: list[tuple[float, float]] = []
+    for a0, z0 in zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist(), strict=True):
+        lo, hi = float(x[a0]) - 1 / 60, float(x[z0 - 1])
+        if out and lo - out[-1][1] < merge:
+            out[-1] = (out[-1][0], max(out[-1][1], hi))
+        else:
+            out.append((lo, hi))
+    return out
 
 
 def _cc_plot(res: BagResult, path: Path, xkey: str) -> Path | None:
     plt = _plt()
-    keys = _positions(res)
-    if not keys:
+    groups = _groups(res.windows)
+    if not groups:
         return None
     w = res.windows
     t0 = res.start_ns or 0
-    pos_c, kind_c = w.column("position", ""), w.column("kind", "P")
     valid_c = w.column("valid", True).astype(bool)
-    cc = {a: w.float_column(f"cc_{a}") for a in "xyz"}
-    x_all = (w.column("t_end_ns") - t0) / 60e9 if xkey == "time" else w.float_column("chainage_m") / 1000.0
-    vv = np.concatenate([cc[a][valid_c] for a in "xyz"])
-    vv = vv[np.isfinite(vv)]
-    top = min(max(float(vv.max()) if vv.size else 0.0, 0.45) * 1.15, 5.0)
-    fig, axes = plt.subplots(len(keys), 1, figsize=(10, 2.2 * len(keys) + 0.8), sharex=True, squeeze=False)
-    step = max(1, len(w) // (len(keys) * 20000))  # at most ~20k points per line
-    for ax, (pos, kind) in zip(axes[:, 0], keys, strict=True):
-        sel = np.flatnonzero((pos_c == pos) & (kind_c == kind))[::step]
+    if xkey == "time":
+        x_all = w.column("t_end_ns") - t0
+        x_all = x_all / 60e9
+    else:
+        x_all = w.float_column("chainage_m") / 1000.0
+    top = 0.0
+    for a in "xyz":
+        v = w.float_column(f"cc_{a}")[valid_c]
+        v = v[np.isfinite(v)]
+        top = max(top, float(v.max()) if v.size else 0.0)
+        del v
+    top = min(max(top, 0.45) * 1.15, 5.0)
+    n_ax = len(groups)
+    fig, axes = plt.subplots(n_ax, 1, figsize=(10, 2.2 * n_ax + 0.8), sharex=True, squeeze=False)
+    for ax, ((pos, kind), sel) in zip(axes[:, 0], groups, strict=True):
         x = x_all[sel]
         valid = valid_c[sel]
         _bands(ax, CC_BANDS, top)
         for a in "xyz":
-            y = cc[a][sel]
-            ax.plot(x, np.where(valid, y, np.nan), color=AXIS_COLOURS[a], lw=0.9, label=f"C_C{a}")
+            y = w.float_column(f"cc_{a}")[sel]
+            yv = np.where(valid, y, np.nan)
+            i = envelope_index(yv)
+            ax.plot(x[i], yv[i], color=AXIS_COLOURS[a], lw=0.9, label=f"C_C{a}")
             if (~valid).any():
-                ax.plot(x, np.where(valid, np.nan, np.minimum(y, top)), color="#888888", lw=0.9, ls=":")
+                yb = np.where(valid, np.nan, np.minimum(y, top))
+                i = envelope_index(yb)
+                ax.plot(x[i], yb[i], color="#888888", lw=0.9, ls=":")
         if (~valid).any() and xkey == "time":
-            d = np.diff(np.concatenate([[0], (~valid).astype(np.int8), [0]]))
-            for a0, z0 in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True):
-                ax.axvspan(x[a0] - 1 / 60, x[z0 - 1], color="#bbbbbb", alpha=0.45, lw=0, zorder=0.5)
+            span = float(x[-1] - x[0]) if x.size else 0.0
+            for lo, hi in _spans(x, ~valid, span / ENVELOPE_BINS):
+                ax.axvspan(lo, hi, color="#bbbbbb", alpha=0.45, lw=0, zorder=0.5)
         ax.set_ylabel(f"{pos} [{kind}]\nm/s²")
         ax.grid(alpha=0.3)
     axes[0, 0].legend(loc="upper right", ncol=4, fontsize=7, framealpha=0.8)
     axes[-1, 0].set_xlabel("time since start (min)" if xkey == "time" else "chainage (km)")
     fig.suptitle("EN 12299 continuous comfort C_C (5 s RMS, Wd/Wd/Wb); grey: invalid windows", fontsize=10)
-    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.8 / (2.2 * len(keys) + 0.8), top=1 - 0.45 / (2.2 * len(keys) + 0.8),
+    fig.subplots_adjust(left=0.1, right=0.98, bottom=0.8 / (2.2 * n_ax + 0.8), top=1 - 0.45 / (2.2 * n_ax + 0.8),
                         hspace=0.15)
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -99,11 +153,20 @@ def _nmv_plot(res: BagResult, path: Path) -> Path | None:
     top = max([*vals, 2.0]) * 1.2
     _bands(ax, N_BANDS, min(top, 8.0))
     width = 0.8 / len(keys)
+    many = len(blocks) > MAX_BARS
     for j, pos in enumerate(keys):
         rows = [b for b in blocks if b.get("position") == pos]
         idx = np.array([int(b.get("index", i)) for i, b in enumerate(rows)])
         v = np.array([b.get("n_mv") if b.get("n_mv") is not None else np.nan for b in rows], dtype=float)
         ok = np.array([bool(b.get("valid", True)) for b in rows])
+        if many:  # one step line per position (thousands of bar patches cost ~10 kB each and say no more)
+            order = np.argsort(idx, kind="stable")
+            xs, vs, oks = idx[order], np.where(ok, v, np.nan)[order], ok[order]
+            ax.step(np.append(xs, xs[-1] + 1), np.append(vs, vs[-1]), where="post", lw=0.9, color=f"C{j}", label=pos)
+            if (~oks).any():
+                ax.fill_between(np.append(xs, xs[-1] + 1), 0, 0.2 * (1 + j), where=np.append(~oks, ~oks[-1]), step="post",
+                                color="#cccccc", hatch="//", edgecolor="#777777", lw=0.4, label=f"{pos} (invalid)")
+            continue
         ax.bar(idx[ok] + j * width, v[ok], width, label=pos, edgecolor="black", lw=0.4)
         if (~ok).any():
             ax.bar(idx[~ok] + j * width, np.nan_to_num(v[~ok], nan=0.2), width, color="#cccccc", hatch="//",

@@ -26,6 +26,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from comfort_nodes.analysis.offline import SCHEMA_ID, SCHEMA_VERSION, BagResult, jsonable
 
 EXIT_OK = 0
@@ -83,16 +85,15 @@ def position_status(res: BagResult) -> dict[str, dict[str, Any]]:
     w = res.windows
     if not len(w):
         return out
-    pos = w.column("position", "")
+    # interned codes, not object arrays of every window (a 90-hour log has a million windows)
     valid = w.column("valid", True).astype(bool)
-    reasons = w.column("reasons", None)
+    rc, rv = w.codes("reasons", None)
     whole_record = {"wrong_unit", "gravity_level"}
-    for p in dict.fromkeys(pos.tolist()):
-        m = pos == p
+    for (p,), m in w.first_seen("position", defaults=("",)):
         bad = m & ~valid
         rs: set[str] = set()
-        for r in reasons[bad]:
-            rs.update(r or [])
+        for c in np.unique(rc[bad]).tolist():
+            rs.update(rv[c] or [])
         n, nbad = int(m.sum()), int(bad.sum())
         out[str(p)] = {"windows": n, "windows_invalid": nbad, "invalid_reasons": sorted(rs),
                        "valid": not (whole_record & rs) and n > 0 and nbad < n}
@@ -140,7 +141,7 @@ def summary_dict(res: BagResult, files: dict[str, str] | None = None) -> dict[st
     })
 
 
-TABLE_SLICE_ROWS = 100_000
+TABLE_SLICE_ROWS = 50_000
 """Tables longer than this are written a slice at a time (CSV appended, one Parquet row group per slice):
 a frame of every window of a 90-hour log (~1 M rows) plus its Arrow copy took ~500 B a row, more than the
 rest of the analysis. The CSV text is the same as one frame's (object columns keep the dtype the whole
@@ -214,8 +215,9 @@ def _write_store(rows: Any, t0: int | None, base: Path, files: dict[str, str]) -
 
 
 def _frame_column(rows: Any, t0: int | None, name: str, dtypes: dict[str, Any]) -> Any:
-    """One whole column as ``_frame`` gives it (for its Arrow type)."""
-    col = rows.frame_column(name)
+    """The distinct values of one column as ``_frame`` gives them (for the whole column's Arrow type;
+    RecordStore.frame_column_values)."""
+    col = rows.frame_column_values(name, dtypes.get(name))
     if name == "reasons":
         col = col.fillna("").astype(str)
     return col

@@ -249,6 +249,51 @@ class RecordStore(Sequence[dict[str, Any]]):
         dt = {"b": np.bool_, "q": np.int64, "d": np.float64}[col.typecode]
         return np.frombuffer(col, dtype=np.int8 if col.typecode == "b" else dt).astype(dt) if self._n else np.empty(0, dt)
 
+    def codes(self, key: str, default: Any = None) -> tuple[npt.NDArray[np.int32], list[Any]]:
+        """Column ``key`` as ``(codes, values)`` with ``values[codes[i]]`` the value of row i (``default``
+        where absent): an int32 array instead of an object array of every row (figures and summaries of
+        a 90-hour log group a million windows by position this way). A numeric column is coded by its
+        distinct values."""
+        col = self._cols.get(key)
+        if col is None:
+            return np.zeros(self._n, np.int32), [default]
+        if isinstance(col, _ObjColumn):
+            vals = [default if v is _MISSING else v for v in col.values]
+            return (np.frombuffer(col.codes, dtype=np.int32).copy() if self._n else np.empty(0, np.int32)), vals
+        uniq, inv = np.unique(self.column(key), return_inverse=True)
+        return inv.astype(np.int32).reshape(-1), uniq.tolist()
+
+    def first_seen(self, *keys: str, defaults: Sequence[Any] = ()) -> list[tuple[tuple[Any, ...], npt.NDArray[np.bool_]]]:
+        """The distinct value combinations of columns ``keys`` in order of first appearance, each with
+        its row mask (from the codes: a bincount and one mask per combination, no sort of every row).
+        ``defaults`` stand for absent values (None if not given)."""
+        if not self._n:
+            return []
+        combo = np.zeros(self._n, np.int64)
+        tables: list[list[Any]] = []
+        size = 1
+        for j, key in enumerate(keys):
+            c, vals = self.codes(key, defaults[j] if j < len(defaults) else None)
+            combo *= len(vals)
+            combo += c
+            tables.append(vals)
+            size *= len(vals)
+        present = np.flatnonzero(np.bincount(combo, minlength=size)).tolist()
+        out: dict[tuple[Any, ...], npt.NDArray[np.bool_]] = {}
+        for u in sorted(present, key=lambda c: int(np.argmax(combo == c))):
+            vals_u: list[Any] = []
+            v = u
+            for vals in reversed(tables):
+                vals_u.append(vals[v % len(vals)])
+                v //= len(vals)
+            key_u = tuple(reversed(vals_u))
+            m = combo == u
+            if key_u in out:  # equal values under different codes (a default equal to a value): one group
+                out[key_u] |= m
+            else:
+                out[key_u] = m
+        return list(out.items())
+
     def int_column_since(self, key: str, start: int) -> npt.NDArray[np.int64] | None:
         """Rows ``start:`` of a plain int64 column (a copy), or None if the column is absent or not int64."""
         col = self._cols.get(key)
@@ -343,6 +388,30 @@ class RecordStore(Sequence[dict[str, Any]]):
         col = self._cols[key]
         return pd.Series(self._frame_values(col) if isinstance(col, _ObjColumn) else self.column(key))
 
+    def _used_frame_values(self, col: _ObjColumn) -> list[Any]:
+        """Each distinct value the rows of ``col`` hold, once, as :meth:`to_frame` writes it."""
+        used = np.unique(np.frombuffer(col.codes, dtype=np.int32)).tolist() if len(col.codes) else []
+        vals = col.values
+        return [None if vals[c] is _MISSING else (";".join(map(str, vals[c])) if isinstance(vals[c], (list, tuple))
+                                                  else vals[c]) for c in used]
+
+    def frame_column_values(self, key: str, dtype: Any = None) -> Any:
+        """A pandas Series of each distinct value of column ``key`` once (as :meth:`to_frame` writes it;
+        with ``dtype``, the dtype :meth:`object_dtypes` gives the whole column): what pandas and Arrow
+        infer a column's type from. Their inference looks at which kinds of value occur (str, None, int,
+        float, bool, ...), not at how often or in which order, so this Series gives the same dtype and
+        Arrow type as :meth:`frame_column`, without a Python list of every row (~66 MB at a million rows)."""
+        import pandas as pd
+
+        col = self._cols[key]
+        if not isinstance(col, _ObjColumn):
+            return pd.Series(np.unique(self.column(key)))
+        return pd.Series(self._used_frame_values(col), dtype=dtype)
+
     def object_dtypes(self) -> dict[str, Any]:
-        """The pandas dtype :meth:`to_frame` of every row gives each object column (one column at a time)."""
-        return {key: self.frame_column(key).dtype for key, col in self._cols.items() if isinstance(col, _ObjColumn)}
+        """The pandas dtype :meth:`to_frame` of every row gives each object column (inferred from the
+        distinct values, see :meth:`frame_column_values`)."""
+        import pandas as pd
+
+        return {key: pd.Series(self._used_frame_values(col)).dtype for key, col in self._cols.items()
+                if isinstance(col, _ObjColumn)}
