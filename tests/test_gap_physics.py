@@ -198,3 +198,24 @@ def test_rigid_family_decides_by_k_c_equality_and_the_bending_peak() -> None:
     assert rigid_family(_bending_fixture(10.5 / np.sqrt(m)), 0.5, 1.0, True)["w_payload"] < 0.05
     # no bending mode to compare with: the one-parameter explanation is preferred, not certain
     assert 0.5 < rigid_family(_bending_fixture(10.5), 1 / m, 1 / m, False)["w_payload"] < 0.7
+
+
+def test_polygon_line_in_the_top_band_over_a_raised_floor() -> None:
+    """Order 8 at 39.5 m/s: f = N·v/(2·pi·r0) = 109 Hz, inside the 100 Hz one-third-octave band
+    (89-112 Hz) the fit objective uses; with the noise floor raised by 3 dB on every channel (which
+    lifts the power excess of every order near the top) the line is still found by its prominence,
+    at its order and over its bogie, and the raised floor is no comb."""
+    rng = np.random.default_rng(11)
+    v = 39.5 * (1 + 0.03 * np.sin(2 * np.pi * T / 29.0))
+    x = 300.0 + np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / FS)])
+    base = _base(3)
+    floor = 3e-4 * np.sqrt(FS / 2)
+    meas = {p: a + rng.normal(0, floor, a.shape) for p, a in base.items()}  # +3 dB floor everywhere
+    meas["front_bogie"][:, 2] += 0.01 * np.sin(8 * (x + 10.25) / R0)
+    m = Recording(T, v, x, meas, "meas")
+    ctx = Context(m, Recording(T, v, x, base, "base"), _Backend(), 300.0, split_mask(m))
+    assert ctx.max_order == 8
+    ev = BY_KEY["wheel_polygon"].evidence(ctx)
+    assert ev.init["order"] == 8 and ev.init["bogie"] == "front_bogie"
+    assert ev.score > 0.4
+    assert BY_KEY["wheel_flat"].evidence(ctx).score < 0.3

@@ -93,12 +93,24 @@ class Context:
         return np.array([float(np.mean(self.ratio[p][sel][:, list(axes)])) for p in ps])
 
     @property
+    def model_has_mode(self) -> bool:
+        """The simulated run has a car-body bending mode: the user's model has one (optional backend method
+        ``bending_mode_hz``; assumed when the backend does not say) or one was fitted in (base_edits)."""
+        if "flexible_modes" in self.base_edits:
+            return True
+        f = getattr(self.backend, "bending_mode_hz", None)
+        return f() is not None if callable(f) else True
+
+    @property
     def bogies(self) -> list[str]:
         return [p for p in ("front_bogie", "rear_bogie") if p in self.positions] or self.positions[:1]
 
     @property
     def max_order(self) -> int:
-        return int(min(20, 0.42 * self.meas.fs_hz * 2 * np.pi * self.r_wheel / max(self.v, 0.1)))
+        """Highest wheel order whose line falls in the analysed bands: up to the upper edge of the 100 Hz
+        one-third-octave band (112 Hz, the fit objective's top band) or 0.45·fs."""
+        f_top = min(100.0 * 2 ** (1 / 6), 0.45 * self.meas.fs_hz)
+        return int(min(20, f_top * 2 * np.pi * self.r_wheel / max(self.v, 0.1)))
 
 
 class Candidate:
@@ -172,7 +184,7 @@ class FlexibleModes(Candidate):
         ex = float(max([ex_c, *ends]))
         pattern = (min(float(ex_c), float(np.mean(ends))) - float(np.mean(mids))) if mids and ends else 0.0
         ev.score = _sig((ex - 3.0) / 1.2) * _sig((pattern + 0.5) / 1.0)
-        if np.isfinite(f0):
+        if np.isfinite(f0) and ctx.model_has_mode:  # a mode can only be "off" when the model has one
             near = (np.abs(ctx.f / f0 - 1) < 0.25) & (ctx.f > 4.0)
             deficit = float(np.min(ctx.ratio[ref][near, 2])) if np.any(near) else 0.0
             if deficit < -4.0:
@@ -211,11 +223,15 @@ class WheelPolygon(Candidate):
     def evidence(self, ctx: Context) -> Evidence:
         om, ob = ctx.orders()
         nmax = ctx.max_order
-        e = wheel_orders(om, ob, ctx.bogies, nmax)
+        # a line shows as power excess or as prominence over its own ±1-order neighbourhood (the latter
+        # survives a broadband change of floor or transmission); the comb (many orders: impacts) is
+        # counted on the prominence only, so a raised noise floor near the top is no comb
+        prom = wheel_order_prominence(om, ob, ctx.bogies, nmax, half_width=0.06)
+        e = np.maximum(wheel_orders(om, ob, ctx.bogies, nmax), prom)
         i, j = np.unravel_index(int(np.argmax(e)), e.shape)
         n, ex = int(i) + 1, float(e[i, j])
         other = float(e[i, 1 - j]) if e.shape[1] > 1 else ex
-        ncomb = int(np.sum(e[:, j] > 3.0))
+        ncomb = int(np.sum(prom[:, j] > 3.0))
         ev = Evidence(0.0, init={"order": n, "wheelset": 2 * int(j), "bogie": ctx.bogies[j]})
         ev.score = _sig((ex - 6.0) / 2.0) * _sig((4.5 - ncomb) / 1.0) * (0.35 + 0.65 * _sig((ex - other - 2.0) / 1.5))
         f = n * ctx.v / (2 * np.pi * ctx.r_wheel)
@@ -242,7 +258,9 @@ class WheelFlat(Candidate):
         # simulated), not on the power excess: a simultaneous secondary-suspension or payload change
         # reshapes the 0.5-15 Hz transmission smoothly and would lift or bury the low orders' power
         # excess, but it scales a line and its background alike (signatures.wheel_order_prominence)
-        e = wheel_order_prominence(om, ob, ctx.bogies, ctx.max_order)
+        # line width ±0.06 orders: the Hann main lobe (±2 bins of 1/48 order) of the order tracking's
+        # 48-revolution segments; an impact train is exactly periodic in chainage, its lines that narrow
+        e = wheel_order_prominence(om, ob, ctx.bogies, ctx.max_order, half_width=0.06)
         j = int(np.argmax(np.sum(np.maximum(e, 0), axis=0)))
         ncomb = int(np.sum(e[:, j] > 3.0))
         fs = ctx.meas.fs_hz

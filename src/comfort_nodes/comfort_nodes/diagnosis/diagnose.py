@@ -215,14 +215,24 @@ def _sig(x: float) -> float:
     return float(1 / (1 + np.exp(-x)))
 
 
-def tolerance_factor(key: str, params: dict, tolerance: float) -> float:
-    """Down-weight a parameter-scaling candidate whose fitted change lies within the model's parameter
-    tolerance (a ±15 % stiffness or mass error is ordinary model uncertainty, not an unmodelled effect)."""
-    names = SCALE_PARAMS.get(key)
-    if not names or not params:
+def tolerance_factor(key: str, params: dict, tolerance: float, floor_density: float = 0.0,
+                     mode_hz: float | None = None) -> float:
+    """Down-weight a candidate whose fitted change only rescales something the user's model has, by less
+    than the model's parameter tolerance (a ±15 % stiffness or mass error is ordinary model uncertainty,
+    not an unmodelled effect). The same quantities as the pair rule's :func:`scale_change`: the
+    suspension, mass, conicity and track scales, and (with ``floor_density``) the sensor noise floor
+    raised to sqrt(floor² + d²), (with ``mode_hz``) the frequency of a bending mode the model has."""
+    if not params:
         return 1.0
-    m = max(abs(np.log(float(params.get(n, 1.0)))) for n in names)
+    m = scale_change(key, params, floor_density, mode_hz)
+    if m is None:
+        return 1.0
+    if key == "sensor_noise":
+        tolerance = max(tolerance, NOISE_FLOOR_TOLERANCE)
     return float(0.15 + 0.85 / (1 + np.exp(-(m - np.log(1 + tolerance)) / 0.04)))
+
+
+NOISE_FLOOR_TOLERANCE = 0.3  # a sensor's noise density is known to ±30 % (unit to unit, temperature), not ±15 %
 
 
 def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None = None, fit_fraction: float = 0.5,
@@ -250,6 +260,8 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
     before = gap_measures(meas, base)
     check_runs = [prepare_check(backend, c, max_lag_m) for c in (checks or [])]
     results: list[CandidateResult] = []
+    floor = noise_floor_density(ctx)  # the user's model's sensor noise floor (upper bound), for the tolerance
+    mode_hz = model_mode_hz(backend)
     lib = [c for c in LIBRARY if keys is None or c.key in keys]
     lib = [c for c in lib if c.kind == "sensor" or backend.supports(c.key)]
     for cand in lib:
@@ -262,13 +274,12 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
             continue
         fr = cand.fit(ctx, ev)
         red = fr.reduction if fr.reduction is not None else ((ctx.d0 - fr.distance_db) / ctx.d0 if ctx.d0 > 0 else 0.0)
-        tol = tolerance_factor(cand.key, fr.params, param_tolerance)
+        tol = tolerance_factor(cand.key, fr.params, param_tolerance, floor, mode_hz)
         if tol < 0.5:
             ev.against.append(f"fitted change within the model's parameter tolerance (±{100 * param_tolerance:.0f} %)")
         results.append(CandidateResult(cand.key, cand.title, cand.kind, round(ev.score, 4), ev.for_, ev.against,
                                        _clean(fr.params), ctx.d0, fr.distance_db, red, _score(red, ev.score) * tol,
                                        fr.sim))
-    mode_hz = model_mode_hz(backend)
     family = _apply_family(ctx, {r.key: r for r in results}, mode_hz is not None)
     results.sort(key=lambda r: -r.score)
     combo = None
@@ -304,7 +315,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
         for r, ev, fr, red2 in stage2:
             if r.key in FAMILY and len(fam) == 2:
                 red2 = fam_red  # one rigid-mode gap: the family's shrink, shared out by the physics (fac2)
-            tol = tolerance_factor(r.key, fr.params, param_tolerance)
+            tol = tolerance_factor(r.key, fr.params, param_tolerance, floor, mode_hz)
             f2 = fac2.get(r.key, 1.0)
             conditional.append((_score(red2, ev.score) * tol * f2, r.key))
             runner_up.append({"key": r.key, "signature_score": round(ev.score, 4), "fitted": True,

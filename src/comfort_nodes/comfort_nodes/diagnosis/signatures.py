@@ -80,7 +80,8 @@ def wheel_orders(om: OrderSpectrum, os_: OrderSpectrum, positions: list[str], ma
     return np.array([[line_excess_db(om, os_, n, p) for p in positions] for n in range(1, max_order + 1)])
 
 
-def wheel_order_prominence(om: OrderSpectrum, os_: OrderSpectrum, positions: list[str], max_order: int) -> np.ndarray:
+def wheel_order_prominence(om: OrderSpectrum, os_: OrderSpectrum, positions: list[str], max_order: int,
+                           half_width: float = 0.12) -> np.ndarray:
     """prom[N-1, j] = prominence (dB) of integer order N over its surrounding ±1 order in the measured
     order spectrum minus the same in the simulated one, at positions[j], vertical axis.
 
@@ -88,7 +89,8 @@ def wheel_order_prominence(om: OrderSpectrum, os_: OrderSpectrum, positions: lis
     or payload change reshapes 0.5-15 Hz smoothly) scales the line and its background alike and leaves
     this at ~0 dB, whereas a wheel-fixed source (impacts once per revolution: a comb at every order; a
     polygon: one order) raises it."""
-    return np.array([[line_prominence_db(om, n, p) - line_prominence_db(os_, n, p) for p in positions]
+    return np.array([[line_prominence_db(om, n, p, half_width=half_width) - line_prominence_db(os_, n, p, half_width=half_width)
+                      for p in positions]
                      for n in range(1, max_order + 1)])
 
 
