@@ -263,6 +263,38 @@ def record(obj: Any) -> dict[str, Any]:
     return d
 
 
+_SIMPLE_TYPES = frozenset((str, int, float, bool, type(None)))
+
+
+def _extend_objects(store: RecordStore, objs: list[Any]) -> bool:
+    """``store.extend([record(o) for o in objs])`` for a run of instances of one class with a ``__dict__``
+    (the core's frozen dataclasses), column by column; False (nothing done) for anything else."""
+    if not objs:
+        return True
+    cls = type(objs[0])
+    if cls is dict or not hasattr(objs[0], "__dict__") or any(type(o) is not cls for o in objs):
+        return False
+    dicts = [o.__dict__ for o in objs]
+    d0 = dicts[0]
+    nk = len(d0)
+    if any(len(d) != nk for d in dicts):
+        return False
+    keys = list(d0)
+    if "type" not in d0:
+        keys.append("type")  # record() adds it last
+    cols: dict[str, list[Any]] = {}
+    for key in keys:
+        if key == "type":
+            cols[key] = [cls.__name__] * len(objs)
+            continue
+        vals = [d[key] for d in dicts]
+        if not _SIMPLE_TYPES.issuperset(map(type, vals)):  # what record() converts
+            vals = [v if v is None or isinstance(v, (str, int, float, bool)) else _plain(v) for v in vals]
+        cols[key] = vals
+    store.extend_columns(keys, cols, len(objs))
+    return True
+
+
 def _category(rec: dict[str, Any]) -> str:
     t = str(rec.get("type", "")).lower()
     if "nmv" in t or "block" in t:
@@ -317,6 +349,7 @@ class _Welch:
         self.fs = fs_hz
         self.n = nperseg
         self.win = np.hanning(nperseg + 1)[:-1] if nperseg > 1 else np.ones(1)
+        self.win3 = np.repeat(self.win, 3)  # the window of each row of a (nperseg, 3) segment, flattened
         self.scale = 1.0 / (fs_hz * float(np.sum(self.win ** 2)))
         self.acc = np.zeros((nperseg // 2 + 1, 3))
         self.count = 0
@@ -328,17 +361,27 @@ class _Welch:
         nseg = (buf.shape[0] - self.n) // hop + 1 if buf.shape[0] >= self.n else 0
         if nseg > 0:
             # (nseg, n, 3) C-ordered copy from contiguous slices (a fancy row gather is ~5x slower)
-            seg = np.stack([buf[k * hop : k * hop + self.n] for k in range(nseg)])
+            n = self.n
+            seg = np.stack([buf[k * hop : k * hop + n] for k in range(nseg)])  # a fresh array, worked on in place
             good = np.all(np.isfinite(seg), axis=(1, 2))
-            seg = seg[good]  # a fresh array, worked on in place below
-            if seg.shape[0]:
-                seg -= seg.mean(axis=1, keepdims=True)
-                seg *= self.win[None, :, None]
+            if not good.all():
+                seg = seg[good]
+            k = seg.shape[0]
+            if k:
+                # seg -= seg.mean(axis=1, keepdims=True); seg *= win[None, :, None], the same numbers faster
+                # (numpy's inner loops over the 3 axes there are 3 elements long): the mean over axis 1 is a
+                # sequential sum (the reduction axis is not numpy's inner loop), which add.accumulate along
+                # the contiguous axis of a transposed copy repeats addition for addition, then / n as
+                # np.mean; the subtraction and the window run over the flat (k, 3n) rows
+                tot = np.add.accumulate(np.ascontiguousarray(seg.transpose(0, 2, 1)), axis=2)[:, :, -1]
+                flat = seg.reshape(k, n * 3)
+                flat -= np.tile(tot / n, (1, n))
+                flat *= self.win3
                 spec = np.abs(sp_rfft(seg, axis=1)) ** 2
                 p = spec.sum(axis=0) * self.scale
                 p[1:-1 if self.n % 2 == 0 else None] *= 2.0
                 self.acc += p
-                self.count += seg.shape[0]
+                self.count += k
             buf = buf[nseg * hop:]
         self.tail = buf.copy()
 
@@ -436,6 +479,7 @@ class BagAnalyzer:
         self.chainage = StreamingChainage()  # window/block chainage as they arrive (no whole odometry kept)
         self._odom_backlog: list[OdometryArrays] = []
         self._reported: set[int] = set()
+        self._cat_of: dict[type, str] = {}  # record category of each core output class
 
     # -- issues ----------------------------------------------------------------------------------
     def issue(self, topic: str, kind: str, message: str, start_ns: int | None = None, end_ns: int | None = None,
@@ -790,25 +834,32 @@ class BagAnalyzer:
                 store.set_values(key, idx, [r.get(key) for r in rows])
 
     def _collect(self, outs: Iterable[Any]) -> None:
-        """Core outputs -> records, appended to their store in bulk (RecordStore.extend: same rows)."""
+        """Core outputs -> records, appended to their store in bulk: the same rows as ``record`` of each
+        output appended in order (RecordStore.extend / extend_columns; a run of one dataclass goes in
+        column by column from the instances' ``__dict__``, without a dict per record)."""
         res = self.res
-        by_store: dict[int, tuple[Any, list[dict[str, Any]]]] = {}
+        by_store: dict[int, tuple[Any, list[Any]]] = {}
         stores = {"window": res.windows, "block": res.blocks, "event": res.events, "quality": res.core_quality}
-        cat_of: dict[type, str] = {}
+        cat_of = self._cat_of
         for o in outs:
-            rec = record(o)
             cls = type(o)
-            cat = cat_of.get(cls) if cls is not dict else None
-            if cat is None:
-                cat = _category(rec)
-                if cls is not dict:
-                    cat_of[cls] = cat
+            if cls is dict:
+                item: Any = record(o)
+                cat = _category(item)
+            else:
+                item = o
+                cat = cat_of.get(cls)
+                if cat is None:
+                    cat = cat_of[cls] = _category(record(o))
             store = stores.get(cat, res.core_other)
             ent = by_store.get(id(store))
             if ent is None:
                 ent = by_store[id(store)] = (store, [])
-            ent[1].append(rec)
-        for store, recs in by_store.values():
+            ent[1].append(item)
+        for store, items in by_store.values():
+            if hasattr(store, "extend_columns") and _extend_objects(store, items):
+                continue
+            recs = [i if type(i) is dict else record(i) for i in items]
             if hasattr(store, "extend"):
                 store.extend(recs)
             else:

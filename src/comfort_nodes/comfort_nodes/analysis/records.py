@@ -153,18 +153,31 @@ class RecordStore(Sequence[dict[str, Any]]):
         if not rows:
             return
         keys = tuple(rows[0])
-        if self._n == 0 and not self._cols:
-            self.append(rows[0])  # creates the columns with their types
-            rows = rows[1:]
-            if not rows:
-                return
-        if tuple(self._cols) != keys or any(tuple(r) != keys for r in rows):
+        if any(tuple(r) != keys for r in rows):
             for r in rows:
                 self.append(r)
             return
+        self.extend_columns(keys, {key: [r[key] for r in rows] for key in keys}, len(rows))
+
+    def extend_columns(self, keys: Sequence[str], cols: dict[str, list[Any]], n: int) -> None:
+        """``extend`` of ``n`` rows given as columns: row i is ``{key: cols[key][i] for key in keys}``
+        (the same store as ``append`` of each row, without building the rows when their keys are the store's)."""
+        if n <= 0:
+            return
+        keys = tuple(keys)
+        if self._n == 0 and not self._cols:
+            self.append({key: cols[key][0] for key in keys})  # creates the columns with their types
+            if n == 1:
+                return
+            cols = {key: cols[key][1:] for key in keys}
+            n -= 1
+        if tuple(self._cols) != keys:
+            for i in range(n):
+                self.append({key: cols[key][i] for key in keys})
+            return
         for key in keys:
             col = self._cols[key]
-            vals = [r[key] for r in rows]
+            vals = cols[key]
             if isinstance(col, _ObjColumn):
                 col.extend(vals)
                 continue
@@ -175,7 +188,7 @@ class RecordStore(Sequence[dict[str, Any]]):
                 continue
             obj = self._to_object(key)  # a value of another type: the object column, as append does
             obj.extend(vals)
-        self._n += len(rows)
+        self._n += n
 
     # -- reading ----------------------------------------------------------------------------------
     def __len__(self) -> int:
