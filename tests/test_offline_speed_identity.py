@@ -1,22 +1,29 @@
 """Speed paths of the offline analyser give the same numbers as the plain code they replace, bit for bit:
 the streaming Welch's mean removal and windowing (offline._Welch.push; oracle: the earlier
-``seg -= seg.mean(axis=1, keepdims=True); seg *= win[None, :, None]``), and the column-wise collection
-of core outputs (offline._extend_objects; oracle: ``RecordStore.extend([record(o) for o in outs])``)."""
+``seg -= seg.mean(axis=1, keepdims=True); seg *= win[None, :, None]``, segments summed one by one), the
+column-wise collection of core outputs (offline._extend_objects; oracle: ``RecordStore.extend([record(o)
+for o in outs])``), and the reader's group size / the push batch (results equal for any of them)."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.fft import rfft as sp_rfft
 
-from comfort_nodes.analysis.offline import _extend_objects, _Welch, record
+from comfort_nodes.analysis import offline as off
+from comfort_nodes.analysis import testbags as tb
+from comfort_nodes.analysis.offline import _extend_objects, _Welch, analyze_bag, record
+from comfort_nodes.analysis.outputs import summary_dict
 from comfort_nodes.analysis.records import RecordStore
+from comfort_nodes.io import bag_reader as br
 
 
 class _RefWelch(_Welch):
-    """The streaming Welch as it was written before the speed-up (reference)."""
+    """The streaming Welch as written before the speed-up (mean, window), segments added one by one (reference)."""
 
     def push(self, x: np.ndarray) -> None:
         buf = np.concatenate([self.tail, x]) if self.tail.size else x
@@ -29,10 +36,10 @@ class _RefWelch(_Welch):
             if seg.shape[0]:
                 seg -= seg.mean(axis=1, keepdims=True)
                 seg *= self.win[None, :, None]
-                spec = np.abs(sp_rfft(seg, axis=1)) ** 2
-                p = spec.sum(axis=0) * self.scale
-                p[1:-1 if self.n % 2 == 0 else None] *= 2.0
-                self.acc += p
+                for one in seg:  # one segment at a time into the running sum
+                    p = np.abs(sp_rfft(one, axis=0)) ** 2 * self.scale
+                    p[1:-1 if self.n % 2 == 0 else None] *= 2.0
+                    self.acc = self.acc + p
                 self.count += seg.shape[0]
             buf = buf[nseg * hop:]
         self.tail = buf.copy()
@@ -55,6 +62,53 @@ def test_welch_push_equals_reference(nperseg: int, seed: int) -> None:
     assert new.count == ref.count > 0
     assert np.array_equal(new.acc, ref.acc)  # bit for bit
     assert np.array_equal(new.tail, ref.tail)
+    one = _Welch(200.0, nperseg)  # any other split: the same sums
+    one.push(x[: n // 3])
+    one.push(x[n // 3 :])
+    assert np.array_equal(one.acc, new.acc)
+
+
+def _bag(tmp_path: Path) -> Path:
+    ims = []
+    for i, pos in enumerate(("front_bogie", "centre", "rear_bogie")):
+        t, a = tb.synth_signal(150.0, 200.0, seed=20 + i)
+        a = a.copy()
+        if pos == "centre":
+            a[9000:9030, 1] = np.nan
+            keep = np.ones(t.size, bool)
+            keep[15000:15600] = False
+            t = t.copy()
+            t[20000] = t[19999]
+            t, a = t[keep], a[keep]
+        ims.append(tb.ImuSeries(f"/imu/{pos}", f"imu_{pos}", t, a))
+    t0 = int(ims[0].t_ns[0])
+    ot = t0 + np.arange(1500) * 100_000_000
+    return tb.write_bag(tmp_path / "bag", ims, (ot, (ot - t0) / 1e9 * 40.0, np.full(1500, 40.0)), writer="project")
+
+
+def _canon(res: object) -> tuple:
+    s = summary_dict(res)  # type: ignore[arg-type]
+    s["generated"] = None
+    s["status"]["elapsed_s"] = None
+    tables = []
+    for store in (res.windows, res.blocks, res.events):  # type: ignore[attr-defined]
+        rows = sorted(tuple(sorted((k, repr(v)) for k, v in r.items())) for r in store)
+        tables.append(rows)
+    s["issues"] = sorted(s["issues"], key=lambda i: json.dumps(i, sort_keys=True))  # reported batch by batch
+    return json.dumps(s, sort_keys=True), tables
+
+
+def test_read_batch_size_does_not_change_results(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Group/merge size of the reader and the push batch change only the order in which records of
+    different sensors (and issues) are appended: summary, spectra, gravity levels, seed 003 averages,
+    every record and issue are equal."""
+    bag = _bag(tmp_path)
+    ref = _canon(analyze_bag(bag))
+    for group, batch in ((64 << 10, 8192), (1 << 20, 2048), (32 << 20, 65536)):
+        monkeypatch.setattr(br, "GROUP_BYTES", group)
+        monkeypatch.setattr(br, "MERGE_BYTES", group)
+        monkeypatch.setattr(off, "PUSH_BATCH", batch)
+        assert _canon(analyze_bag(bag)) == ref, (group, batch)
 
 
 @dataclass(frozen=True)

@@ -377,10 +377,12 @@ class _Welch:
                 flat = seg.reshape(k, n * 3)
                 flat -= np.tile(tot / n, (1, n))
                 flat *= self.win3
-                spec = np.abs(sp_rfft(seg, axis=1)) ** 2
-                p = spec.sum(axis=0) * self.scale
-                p[1:-1 if self.n % 2 == 0 else None] *= 2.0
-                self.acc += p
+                p = np.abs(sp_rfft(seg, axis=1)) ** 2 * self.scale
+                p[:, 1:-1 if self.n % 2 == 0 else None] *= 2.0
+                # segment after segment into the running sum (add.accumulate): the same additions for any
+                # split of the stream into pushes (as the core's Sperling PSD), so the read batch size
+                # does not change the spectra
+                self.acc = np.add.accumulate(np.concatenate([self.acc[None], p]), axis=0)[-1]
                 self.count += k
             buf = buf[nseg * hop:]
         self.tail = buf.copy()
@@ -654,6 +656,9 @@ class BagAnalyzer:
         if st.unit_verdict != "":
             return
         g = np.concatenate(st.gravity) if st.gravity else np.empty(0)
+        if not final and st.fs_hz:
+            # exactly the first GRAVITY_CHECK_S of finite samples, whatever the size of the read batches
+            g = g[: max(1, math.ceil(GRAVITY_CHECK_S * st.fs_hz))]
         level = float(np.median(g)) if g.size else float("nan")
         st.gravity_level = level
         t_first = int(st.pending[0][0][0]) if st.pending else None
@@ -734,7 +739,11 @@ class BagAnalyzer:
         if t.size:
             st.buf_t = np.concatenate([st.buf_t, t]) if st.buf_t.size else t
             st.buf_a = np.concatenate([st.buf_a, acc]) if st.buf_a.size else acc
-            keep = st.buf_t > st.buf_t[-1] - int(EVENT_BUFFER_S * 1e9)
+            # the last EVENT_BUFFER_S, and never less than this batch and 2 half widths + 5 s before it (a
+            # read batch longer than the buffer, e.g. one big chunk, must not lose its own events' windows)
+            cut = min(int(st.buf_t[-1]) - int(EVENT_BUFFER_S * 1e9),
+                      int(t[0]) - int((2 * EVENT_AVERAGE_HALF_WIDTH_S + 5.0) * 1e9))
+            keep = st.buf_t > cut
             if not keep[0]:
                 k0 = int(np.argmax(keep))
                 if keep[k0:].all():  # increasing stamps: the kept samples are a tail (a slice, no copy)

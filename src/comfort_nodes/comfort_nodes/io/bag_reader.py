@@ -666,8 +666,11 @@ def _col(rows: npt.NDArray[np.void], byte_offset: int, dtype: str) -> npt.NDArra
     return np.ndarray(rows.shape, dtype=dtype, buffer=rows, offset=byte_offset, strides=rows.strides)
 
 
-GROUP_BYTES = 4 << 20  # parse several small decompressed chunks at once (= MERGE_BYTES: one group is one decode batch, no second copy)
-MERGE_BYTES = 4 << 20  # decode the IMU messages of several small chunks at once (crash-safe recorders close a chunk every 0.5 s)
+GROUP_BYTES = 8 << 20  # parse several small decompressed chunks at once (= MERGE_BYTES: one group is one decode batch, no second copy)
+MERGE_BYTES = 8 << 20  # decode the IMU messages of several small chunks at once (crash-safe recorders close a chunk every 0.5 s)
+# 8 MiB (was 4): ~14 k samples per IMU topic and group on recorder bags, so each read batch reaches the
+# analyser's PUSH_BATCH alone (no queue concatenation) and the per-group Python and numpy overhead is paid
+# half as often: ~-12 % CPU of the whole 1-hour analysis (A/B at load 11); +15 MB scan peak (16 MiB: +47 MB)
 
 
 def _merge(chunks: list[_Chunk]) -> _Chunk | None:
