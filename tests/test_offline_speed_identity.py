@@ -20,6 +20,7 @@ from comfort_nodes.analysis.offline import _extend_objects, _Welch, analyze_bag,
 from comfort_nodes.analysis.outputs import summary_dict
 from comfort_nodes.analysis.records import RecordStore
 from comfort_nodes.io import bag_reader as br
+from comfort_nodes.statistics.iso2631 import ExponentialRunningRms, LinearRunningRms
 
 
 class _RefWelch(_Welch):
@@ -164,3 +165,18 @@ def test_extend_objects_refuses_mixed_runs() -> None:
     assert not _extend_objects(st, [_Typed("a", 1.0), _Win("c", "P", 0, 0, 0.0, True, ())])
     assert not _extend_objects(st, [{"a": 1}])
     assert len(st) == 0
+
+
+@pytest.mark.parametrize("cls", [LinearRunningRms, ExponentialRunningRms])
+def test_running_mean_square_is_the_rms_squared(cls: type) -> None:
+    """process_ms (for MTVV without a square root per sample): process == sqrt(process_ms) bit for bit,
+    and the MTVV from the largest mean square equals the largest running RMS exactly."""
+    rng = np.random.default_rng(11)
+    x = rng.normal(size=(5000, 3)) * np.array([0.1, 1.0, 30.0])
+    a, b = cls(200.0, 1.0), cls(200.0, 1.0)
+    for part in np.array_split(x, [0, 1, 700, 701, 4000]):
+        r, ms = a.process(part), b.process_ms(part)
+        assert r.shape == ms.shape == part.shape
+        assert np.array_equal(r, np.sqrt(ms))
+        if part.shape[0]:
+            assert np.array_equal(r.max(axis=0), np.sqrt(ms.max(axis=0)))

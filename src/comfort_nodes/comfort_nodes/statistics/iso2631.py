@@ -114,6 +114,12 @@ class LinearRunningRms:
 
     def process(self, a_w: ArrayLike) -> np.ndarray:
         """Running RMS at every sample of the block (same shape as the block)."""
+        return np.sqrt(self.process_ms(a_w))
+
+    def process_ms(self, a_w: ArrayLike) -> np.ndarray:
+        """Running mean square at every sample (``process`` is its square root, bit for bit): for MTVV,
+        ``sqrt(max(ms))`` equals ``max(sqrt(ms))`` exactly (sqrt is monotone and correctly rounded)
+        with one square root per axis instead of one per sample."""
         a = _as_signal(a_w, "LinearRunningRms.process")
         x2 = a * a
         if self._tail is None or self._sum is None:
@@ -129,7 +135,7 @@ class LinearRunningRms:
         acc = np.cumsum(np.concatenate([self._sum[None], d], axis=0), axis=0)[1:]
         self._sum = acc[-1].copy()
         self._tail = hist[n:].copy()
-        return np.sqrt(np.maximum(acc, 0.0) / self.n_window)
+        return np.maximum(acc, 0.0) / self.n_window
 
 
 class ExponentialRunningRms:
@@ -154,6 +160,11 @@ class ExponentialRunningRms:
         self._zi = None
 
     def process(self, a_w: ArrayLike) -> np.ndarray:
+        """Running RMS at every sample of the block (same shape as the block)."""
+        return np.sqrt(self.process_ms(a_w))
+
+    def process_ms(self, a_w: ArrayLike) -> np.ndarray:
+        """Running mean square at every sample (``process`` is its square root, bit for bit)."""
         a = _as_signal(a_w, "ExponentialRunningRms.process")
         x2 = a * a
         zshape = (1,) + a.shape[1:]
@@ -164,7 +175,7 @@ class ExponentialRunningRms:
         if x2.shape[0] == 0:
             return x2.copy()
         y, self._zi = signal.lfilter(self._b, self._a, x2, axis=0, zi=self._zi)
-        return np.sqrt(np.maximum(y, 0.0))
+        return np.maximum(y, 0.0)
 
 
 def running_rms_linear(a_w: ArrayLike, fs_hz: float, tau_s: float = 1.0) -> np.ndarray:
