@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import operator
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
@@ -767,14 +768,16 @@ class _Channel:
             clean = bool(chk.usable.all()) and not flags.any()
             ok = flags == 0
             yi = (yw if clean else np.where(np.isfinite(yw), yw, 0.0)).T  # (n, 3)
-            rl = self.run_lin.process(yi)
-            re_ = self.run_exp.process(yi)
+            # running mean squares; MTVV = sqrt(max ms) == max(sqrt ms) exactly (sqrt monotone, correctly
+            # rounded; NaN propagates alike), one square root per axis instead of one per sample
+            ml = self.run_lin.process_ms(yi)
+            me = self.run_exp.process_ms(yi)
             if clean:
-                np.maximum(self.mtvv_lin, rl.max(axis=0), out=self.mtvv_lin)
-                np.maximum(self.mtvv_exp, re_.max(axis=0), out=self.mtvv_exp)
+                np.maximum(self.mtvv_lin, np.sqrt(ml.max(axis=0)), out=self.mtvv_lin)
+                np.maximum(self.mtvv_exp, np.sqrt(me.max(axis=0)), out=self.mtvv_exp)
             elif ok.any():
-                np.maximum(self.mtvv_lin, rl[ok].max(axis=0), out=self.mtvv_lin)
-                np.maximum(self.mtvv_exp, re_[ok].max(axis=0), out=self.mtvv_exp)
+                np.maximum(self.mtvv_lin, np.sqrt(ml[ok].max(axis=0)), out=self.mtvv_lin)
+                np.maximum(self.mtvv_exp, np.sqrt(me[ok].max(axis=0)), out=self.mtvv_exp)
         if self.psd is not None:
             self.psd.push(xa[1:], flags)
         if self.rules:
@@ -1052,7 +1055,7 @@ class ComfortPipeline:
         return out
 
     def _finish(self, ch: _Channel, raw: list[tuple[int, int, int, Any]]) -> list[Output]:
-        raw.sort(key=lambda r: (r[0], r[1], r[2]))
+        raw.sort(key=operator.itemgetter(0, 1, 2))  # stable, the same key tuples
         out: list[Output] = []
         for _, _, _, o in raw:
             if isinstance(o, BlockResult):  # seat-pan / backrest block: only feeds N_VA
