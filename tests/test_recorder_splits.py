@@ -87,3 +87,38 @@ def test_soak_parses_the_recorder_split_lines() -> None:
            "[INFO] [1046.25] [comfort_recorder]: split: file 1 started; the previous file finished in 57.9 ms; "
            "largest queue batch in this period 506 messages (periods without a split: 6854)\n")
     assert _bench_soak().split_times(log, 1000.0) == [[46.2, 0.0579]]
+
+
+def test_rollover_fsync_runs_off_the_writing_thread(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The finished file's fsync (1.78 s at the 1 GiB split of the 24 h soak) does not hold the writer; close()
+    still waits for it, so every file is synced and complete when close() returns."""
+    import os
+    import threading
+    import time
+
+    calls: list[tuple[str, float]] = []
+    real_fsync = os.fsync
+
+    def slow_fsync(fd: int) -> None:
+        calls.append((threading.current_thread().name, time.monotonic()))
+        time.sleep(0.3)
+        real_fsync(fd)
+
+    monkeypatch.setattr(os, "fsync", slow_fsync)
+    w = BagWriter(tmp_path / "b", max_bagfile_size_bytes=200_000, flush_thread=False)
+    w.add_topic("/imu/centre", "sensor_msgs/msg/Imu", "[]")
+    n = _write_until(w, 3, _payloads())
+    # the three finished files were synced (or are being synced) by bag-sync threads, never by this one
+    assert all(name.startswith("bag-sync:") for name, _ in calls), calls
+    t_close = time.monotonic()
+    w.close()
+    names = [name for name, _ in calls]
+    assert sum(x.startswith("bag-sync:") for x in names) == 3, names
+    me = threading.current_thread().name
+    assert all(t >= t_close for name, t in calls if name == me)  # only close() (last file, metadata.yaml)
+    assert not any(t.is_alive() for t in threading.enumerate() if t.name.startswith("bag-sync:"))
+    total = 0
+    for path in sorted((tmp_path / "b").glob("*.mcap")):
+        with path.open("rb") as fh:
+            total += sum(1 for _ in make_reader(fh).iter_messages())
+    assert total == n

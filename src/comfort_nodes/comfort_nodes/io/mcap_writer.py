@@ -345,15 +345,22 @@ class McapFileWriter:
         out += MAGIC
         return bytes(out)
 
-    def finish(self, metadata: Sequence[tuple[str, dict[str, str]]] = ()) -> None:
-        """Close the open chunk, write metadata records and the summary, fsync and close the file."""
+    def finish(self, metadata: Sequence[tuple[str, dict[str, str]]] = (), *, sync: bool = True) -> int | None:
+        """Close the open chunk, write metadata records and the summary, fsync and close the file.
+
+        ``sync=False`` leaves the fsync to the caller: the file is complete (every byte handed to the kernel,
+        which is all a SIGKILL needs) and the still open descriptor is returned for ``os.fsync`` + ``os.close``.
+        """
         self.flush_chunk()
         tail = self._summary_and_footer(list(metadata))
         self._data_open = False
         self._append(tail)
         assert self._fd is not None
-        os.fsync(self._fd)
-        os.close(self._fd)
+        fd: int | None = self._fd
+        if sync:
+            os.fsync(self._fd)
+            os.close(self._fd)
+            fd = None
         self._fd = None
         # The chunk index is on disk now (summary section). A finished file keeps only its statistics
         # (BagWriter keeps finished files for metadata.yaml), so a split bag's memory stays bounded by
@@ -361,6 +368,7 @@ class McapFileWriter:
         self._chunk_index_records = bytearray()
         self.metadata_indexes = []
         self._release()
+        return fd
 
     def _release(self) -> None:
         """Drop what only an open file needs. The compressor matters: a ``zstandard.ZstdCompressor`` holds
@@ -479,6 +487,9 @@ class BagWriter:
         #: file splits so far, and the wall time (s) the last one held the writer (finishing the old file)
         self.rollover_count = 0
         self.last_rollover_s = 0.0
+        #: background fsyncs of finished files (close() waits for them), and how long the last one took (s)
+        self._syncs: list[threading.Thread] = []
+        self.last_sync_s = 0.0
         self.path.mkdir(parents=True)
         self._file = self._open_file(0)
         self._stop = threading.Event()
@@ -525,14 +536,48 @@ class BagWriter:
         return [("rosbag2", {"serialized_metadata": serialized_metadata(self.info()), "ros_distro": "jazzy"})]
 
     def _rollover(self) -> None:
+        """Finish the file and open the next one, in the writing thread; the fsync of the finished file runs
+        in a background thread: in the 24 h soak it held the writer 1.78 s at the 1 GiB split (~13 000
+        messages queued in DDS meanwhile), the rest of the rollover takes tens of ms."""
         t0 = time.perf_counter()
         old = self._file
         old.flush_chunk()  # so that the rosbag2 record counts every message of the file
-        old.finish(self._metadata_records())
+        fd = old.finish(self._metadata_records(), sync=False)
         self._done_files.append(old)
         self._file = self._open_file(len(self._done_files))
         self.rollover_count += 1
         self.last_rollover_s = time.perf_counter() - t0
+        if fd is not None:
+            self._syncs = [t for t in self._syncs if t.is_alive()]
+            th = threading.Thread(target=self._sync_finished, args=(fd, old.path), daemon=True,
+                                  name=f"bag-sync:{old.path.name}")
+            self._syncs.append(th)
+            th.start()
+
+    def _sync_finished(self, fd: int, path: Path) -> None:
+        """fsync + close a finished file (background); a failure stops the bag like a failed write."""
+        t0 = time.perf_counter()
+        try:
+            os.fsync(fd)
+        except OSError as exc:
+            with self._lock:
+                if self._error is None and not self._closed:
+                    try:
+                        self._fail(exc, f"syncing the finished file {path.name}")
+                    except BagWriteError:
+                        pass  # kept in self._error, raised by the next write/close
+        finally:
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        self.last_sync_s = time.perf_counter() - t0
+
+    def _join_syncs(self) -> None:
+        for th in self._syncs:
+            if th is not threading.current_thread():
+                th.join()
+        self._syncs = []
 
     # -- public API ------------------------------------------------------------------------------
     def add_topic(
@@ -619,6 +664,7 @@ class BagWriter:
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout=5.0)
         atexit.unregister(self._close_at_exit)
+        self._join_syncs()  # every finished file durable before close() returns
         with self._lock:
             if self._closed:
                 return self.info()
