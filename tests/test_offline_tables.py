@@ -53,3 +53,17 @@ def test_sliced_table_equals_one_frame(tmp_path: Path, monkeypatch: pytest.Monke
     a, b = pd.read_parquet(one / "cc.parquet"), pd.read_parquet(sliced / "cc.parquet")
     assert list(a.dtypes) == list(b.dtypes)
     assert a.equals(b)
+
+
+def test_integer_beyond_int64_keeps_the_csv_and_names_the_parquet_error(tmp_path: Path) -> None:
+    """A column holding an integer >= 2^63 (e.g. a corrupt counter) cannot go to Parquet: the CSV is
+    still written with the exact value, and the Parquet error is reported instead of exit code 4."""
+    st = RecordStore()
+    st.extend([{"type": "ComfortWindow", "t_start_ns": T0, "count": 1},
+                {"type": "ComfortWindow", "t_start_ns": T0 + 1, "count": 2**64}])
+    files: dict[str, str] = {}
+    outputs._write_store(st, T0, tmp_path / "cc", files)  # noqa: SLF001
+    assert files["cc_csv"] == "cc.csv" and "cc_parquet" not in files
+    assert "too large" in files["cc_parquet_error"]
+    assert str(2**64) in (tmp_path / "cc.csv").read_text()
+    assert not (tmp_path / "cc.parquet").exists()

@@ -200,7 +200,7 @@ def _write_store(rows: Any, t0: int | None, base: Path, files: dict[str, str]) -
                         schema = pa.schema(fields, metadata=pa.Schema.from_pandas(df, preserve_index=False).metadata)
                         writer = pq.ParquetWriter(pq_path, schema)
                     writer.write_table(pa.Table.from_pandas(df, schema=writer.schema, preserve_index=False))
-                except (ValueError, TypeError, pa.ArrowException) as exc:  # mixed-type object columns: CSV only
+                except (ValueError, TypeError, OverflowError, pa.ArrowException) as exc:  # mixed types, ints >= 2^63: CSV only
                     pq_error = str(exc)
             del df
     finally:
@@ -229,7 +229,7 @@ def _write_table(df: Any, base: Path, files: dict[str, str]) -> None:
     try:
         df.to_parquet(base.with_suffix(".parquet"), index=False)
         files[base.name + "_parquet"] = base.with_suffix(".parquet").name
-    except (ImportError, ValueError, TypeError) as exc:  # mixed-type object columns: keep CSV only
+    except (ImportError, ValueError, TypeError, OverflowError) as exc:  # mixed types, ints >= 2^63: CSV only
         files[base.name + "_parquet_error"] = str(exc)
 
 
