@@ -127,30 +127,40 @@ def _parallel(bags: list[Path], m: Mapping, out: Path, make: Any, plain_order: b
     return {"t": t_par, "t_start": t_start, "res": res, "worker_cpu": wcpu}
 
 
-def _capacity_child(bags: list[str], barrier: Any, q: Any) -> None:
-    """One plain process of the capacity baseline: warm, wait for the others, analyse ``bags``."""
-    from comfort_nodes.analysis.offline import analyze_bag
-
-    analyze_bag(bags[0])
-    barrier.wait()
-    t = time.perf_counter()
-    for b in bags:
-        analyze_bag(b)
-    q.put(time.perf_counter() - t)
+_CAPACITY_CHILD = """
+import sys, time
+from comfort_nodes.analysis.offline import analyze_bag
+bags = sys.argv[1:]
+analyze_bag(bags[0])
+print("ready", flush=True)
+sys.stdin.readline()
+t = time.perf_counter()
+for b in bags:
+    analyze_bag(b)
+print(time.perf_counter() - t, flush=True)
+"""
 
 
 def _together(bags: list[str], n: int) -> float:
-    """Wall time (s) of the slowest of ``n`` plain processes each analysing ``bags`` at the same time."""
-    import multiprocessing as mp
+    """Wall time (s) of the slowest of ``n`` plain processes each analysing ``bags`` at the same time
+    (each warms up, then all are released together; a fresh interpreter each, no Dask, no fork)."""
+    import subprocess
 
-    ctx = mp.get_context("spawn")
-    barrier, q = ctx.Barrier(n), ctx.Queue()
-    procs = [ctx.Process(target=_capacity_child, args=(bags, barrier, q)) for _ in range(n)]
-    for p in procs:
-        p.start()
-    times = [q.get(timeout=600) for _ in procs]
-    for p in procs:
-        p.join()
+    procs = [subprocess.Popen([sys.executable, "-c", _CAPACITY_CHILD, *bags], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True) for _ in range(n)]
+    try:
+        for p in procs:
+            if p.stdout is None or p.stdout.readline().strip() != "ready":
+                raise RuntimeError("capacity baseline: a child process failed to start")
+        for p in procs:
+            assert p.stdin is not None
+            p.stdin.write("go\n")
+            p.stdin.flush()
+        times = [float(p.communicate(timeout=600)[0].strip()) for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
     return max(times)
 
 
