@@ -16,50 +16,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy import signal
+from test_gap_signatures import FS, R0, N, T, X, _Backend, _base, _ctx  # the shared synthetic fixtures
 
 from comfort_nodes.diagnosis import surrogate as sg
 from comfort_nodes.diagnosis.candidates import BY_KEY, Context
 from comfort_nodes.diagnosis.diagnose import rigid_family
 from comfort_nodes.diagnosis.holdout import split_mask
 from comfort_nodes.diagnosis.localise import spectra
-from comfort_nodes.diagnosis.recording import POSITIONS, Recording
-
-FS, R0, T_S = 256.0, 0.46, 40.0
-N = int(T_S * FS)
-T = np.arange(N) / FS
-V = 30.0 * (1 + 0.04 * np.sin(2 * np.pi * T / 37.0))
-X = 300.0 + np.concatenate([[0.0], np.cumsum(0.5 * (V[1:] + V[:-1]) / FS)])
-
-
-class _Backend:
-    name = "fixture"
-    wheel_radius_m = R0
-    wheelset_bogie = (0, 0, 1, 1)
-
-    def supports(self, key: str) -> bool:
-        return True
-
-
-def _band_noise(rng: np.random.Generator, lo: float, hi: float, rms: float) -> np.ndarray:
-    sos = signal.butter(2, [lo, hi], "bandpass", fs=FS, output="sos")
-    x = signal.sosfiltfilt(sos, rng.normal(size=N))
-    return x * rms / x.std()
-
-
-def _base(seed: int = 0) -> dict[str, np.ndarray]:
-    rng = np.random.default_rng(seed)
-    out = {}
-    for p in POSITIONS:
-        a = np.column_stack([_band_noise(rng, 0.3, 60, 0.02), _band_noise(rng, 0.3, 30, 0.05) + _band_noise(rng, 0.5, 2, 0.05),
-                             _band_noise(rng, 0.3, 60, 0.05) + _band_noise(rng, 0.7, 2, 0.1)])
-        a[:, 2] += 9.81
-        out[p] = a + rng.normal(0, 3e-4 * np.sqrt(FS / 2), a.shape)
-    return out
-
-
-def _ctx(meas_acc: dict, base_acc: dict) -> Context:
-    meas = Recording(T, V, X, meas_acc, "meas")
-    return Context(meas, Recording(T, V, X, base_acc, "base"), _Backend(), 300.0, split_mask(meas))
+from comfort_nodes.diagnosis.recording import Recording
 
 
 def _shape(a: np.ndarray, gain) -> np.ndarray:  # noqa: ANN001
