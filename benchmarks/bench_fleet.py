@@ -19,8 +19,8 @@ What is timed, honestly:
   2-core machine if the only losses were per-worker overheads and imbalance (not scheduler latency);
 - results identical to the serial run (windows, blocks, events, core summary, spectra);
 - the machine's parallel capacity for this work, without Dask: the same bags analysed by one plain
-  process alone, then by two such processes at once (each the same work, started together on a
-  barrier): capacity = 2 x T_alone / T_together. 2.0 on two free cores; less when the two vCPUs
+  process alone, then by two such processes at once (each the same work, released together once
+  each has warmed up): capacity = 2 x T_alone / T_together. 2.0 on two free cores; less when the two vCPUs
   share a physical core or memory bandwidth, or when other work holds a core. Dask's speed-up can
   not exceed it, so the row "Dask / capacity" separates the scheduler's losses from the machine's.
 
