@@ -1,7 +1,9 @@
 """Offline analyser speed, memory and robustness on a generated bag: 3 IMUs x 200 Hz + odometry.
 
 The bag is written by the project's recorder writer (``BagWriter``: zstd chunks closed every
-0.5 s of message time, CRCs, message indexes), one hour long (10 minutes with --quick).
+0.5 s of message time, CRCs, message indexes), one hour long as the goal states (also with --quick:
+a 10-minute bag pays the per-bag fixed costs six times per hour of log and understates the speed
+by ~10 %).
 
 Figures (all in this process, same bag):
 - real-time factor of the analysis (read, decode, core, spectra; no output files): goal >= 2000x
@@ -184,7 +186,7 @@ def _row(figure: str, goal: str, value: float, unit: str, baseline: float | None
 
 
 def run(quick: bool) -> list[dict]:
-    dur = 600.0 if quick else 3600.0
+    dur = 3600.0  # the goal's bag, in both modes (--quick shortens the memory and fuzz rows only)
     rows: list[dict] = []
     work = Path(tempfile.mkdtemp(prefix="bench_analyze_"))
     try:
@@ -259,7 +261,7 @@ def run(quick: bool) -> list[dict]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="10-minute bag and 100 fuzz cases")
+    ap.add_argument("--quick", action="store_true", help="small memory bags and 100 fuzz cases (speed: one-hour bag as in full)")
     args = ap.parse_args()
     for r in run(args.quick):
         ratio = f"  ratio {r['ratio']:.3g}" if r.get("ratio") is not None else ""

@@ -121,21 +121,25 @@ class LinearRunningRms:
         ``sqrt(max(ms))`` equals ``max(sqrt(ms))`` exactly (sqrt is monotone and correctly rounded)
         with one square root per axis instead of one per sample."""
         a = _as_signal(a_w, "LinearRunningRms.process")
-        x2 = a * a
+        # computed channel-major along the contiguous time axis (a.T is free for the pipeline's
+        # transposed (3, n) blocks): the same additions in the same order per channel as along axis 0,
+        # without numpy's slow strided reductions over a 3-wide axis; returned as the (n, ch) view
+        at = a.T
+        x2 = at * at
         if self._tail is None or self._sum is None:
-            self._tail = np.zeros((self.n_window,) + a.shape[1:])
-            self._sum = np.zeros(a.shape[1:])
-        elif self._tail.shape[1:] != a.shape[1:]:
-            raise ValueError(f"LinearRunningRms.process: channel layout changed from {self._tail.shape[1:]} to {a.shape[1:]}")
-        n = x2.shape[0]
+            self._tail = np.zeros(at.shape[:-1] + (self.n_window,))
+            self._sum = np.zeros(at.shape[:-1])
+        elif self._tail.shape[:-1] != at.shape[:-1]:
+            raise ValueError(f"LinearRunningRms.process: channel layout changed from {self._tail.shape[:-1]} to {at.shape[:-1]}")
+        n = x2.shape[-1]
         if n == 0:
-            return x2.copy()
-        hist = np.concatenate([self._tail, x2], axis=0)
-        d = x2 - hist[:n]  # x²[n] − x²[n−N]
-        acc = np.cumsum(np.concatenate([self._sum[None], d], axis=0), axis=0)[1:]
-        self._sum = acc[-1].copy()
-        self._tail = hist[n:].copy()
-        return np.maximum(acc, 0.0) / self.n_window
+            return x2.T.copy()
+        hist = np.concatenate([self._tail, x2], axis=-1)
+        d = x2 - hist[..., :n]  # x²[n] − x²[n−N]
+        acc = np.cumsum(np.concatenate([self._sum[..., None], d], axis=-1), axis=-1)[..., 1:]
+        self._sum = acc[..., -1].copy()
+        self._tail = hist[..., n:].copy()
+        return (np.maximum(acc, 0.0) / self.n_window).T
 
 
 class ExponentialRunningRms:
@@ -166,16 +170,17 @@ class ExponentialRunningRms:
     def process_ms(self, a_w: ArrayLike) -> np.ndarray:
         """Running mean square at every sample (``process`` is its square root, bit for bit)."""
         a = _as_signal(a_w, "ExponentialRunningRms.process")
-        x2 = a * a
-        zshape = (1,) + a.shape[1:]
+        at = a.T  # channel-major, time contiguous (see LinearRunningRms.process_ms)
+        x2 = at * at
+        zshape = at.shape[:-1] + (1,)
         if self._zi is None:
             self._zi = np.zeros(zshape)
         elif self._zi.shape != zshape:
             raise ValueError("ExponentialRunningRms.process: channel layout changed")
-        if x2.shape[0] == 0:
-            return x2.copy()
-        y, self._zi = signal.lfilter(self._b, self._a, x2, axis=0, zi=self._zi)
-        return np.maximum(y, 0.0)
+        if x2.shape[-1] == 0:
+            return x2.T.copy()
+        y, self._zi = signal.lfilter(self._b, self._a, x2, axis=-1, zi=self._zi)
+        return np.maximum(y, 0.0).T
 
 
 def running_rms_linear(a_w: ArrayLike, fs_hz: float, tau_s: float = 1.0) -> np.ndarray:
