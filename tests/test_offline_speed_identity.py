@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import signal
 from scipy.fft import rfft as sp_rfft
 
 from comfort_nodes.analysis import offline as off
@@ -61,8 +62,13 @@ def test_welch_push_equals_reference(nperseg: int, seed: int) -> None:
         ref.push(x[pos : pos + step])
         pos += step
     assert new.count == ref.count > 0
-    assert np.array_equal(new.acc, ref.acc)  # bit for bit
+    # the per-segment mean is a pairwise sum (np.mean's own order for a contiguous axis), the reference's a
+    # strided one: they differ in the last bits of the mean, which leak into the bins next to DC
+    assert np.allclose(new.acc, ref.acc, rtol=1e-12, atol=1e-13 * float(ref.acc.max()))
     assert np.array_equal(new.tail, ref.tail)
+    if not seed % 2:  # no NaN: the same segments as scipy.signal.welch (another library, same definition)
+        f, pw = signal.welch(x[: (ref.count - 1) * (nperseg - nperseg // 2) + nperseg], 200.0, nperseg=nperseg, axis=0)
+        assert np.allclose(new.psd()[1], pw, rtol=1e-10, atol=1e-12 * float(pw.max()))
     one = _Welch(200.0, nperseg)  # any other split: the same sums
     one.push(x[: n // 3])
     one.push(x[n // 3 :])
