@@ -6,14 +6,16 @@
   same samples.
 * Resident memory of every process is sampled with psutil (``--sample-s``) and plotted against
   time (PNG); the figure of merit is the growth after the warm-up (the first hour, or the first
-  quarter of a run shorter than 4 h): goal under 5 %.
+  quarter of a run shorter than 4 h): goal under 5 %. Two figures: ``faultkit.rss_growth`` (the highest
+  single sample later against the median of the first 10 % after the warm-up: counts transients) and
+  ``faultkit.rss_level_growth`` (the median of the last 10 % against the same base: the lasting rise).
 * At the end the monitor's whole-run summary (``summary_file``) is compared with an offline
   analysis of the recorded bag (``comfort_nodes.analysis.offline.analyze_bag``, the same core):
   N_MV, a95, C_C max, sample counts and duration per position must agree (goal: to 1e-9 relative).
 * The achievable acceleration factor (train seconds per wall second) is reported.
 
 ``run(quick) -> list[dict]`` rows {figure, goal, value, unit, baseline, ratio, pass};
-``python benchmarks/bench_soak.py [--quick] [--hours H] [--rate-factor F] [--out DIR]``.
+``python benchmarks/bench_soak.py [--quick] [--hours H] [--rate-factor F] [--out DIR] [--monitor-param K:=V]``.
 """
 
 from __future__ import annotations
@@ -160,7 +162,7 @@ def rss_kinds(pid: int) -> tuple[int, int, int] | None:
 
 def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2.0,
          domain: int | None = None, positions: list[str] | None = None, split_bytes: int = SPLIT_BYTES,
-         qos_depth: int = QOS_DEPTH) -> tuple[list[dict], dict[str, Any]]:
+         qos_depth: int = QOS_DEPTH, monitor_params: dict[str, Any] | None = None) -> tuple[list[dict], dict[str, Any]]:
     from tqdm import tqdm
 
     from comfort_nodes.analysis.offline import analyze_bag
@@ -172,7 +174,7 @@ def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2
     with fk.Suite(work, domain if domain is not None else fk.domain_for("soak")) as s:
         t0_epoch = time.time() - (time.monotonic() - s.t0)  # epoch of the suite's time origin
         mon = s.node("monitor", "monitor_node", {"reliable": True, "summary_file": str(work / "monitor_summary.json"),
-                                                 "qos_depth": qos_depth})
+                                                 "qos_depth": qos_depth, **(monitor_params or {})})
         rec = s.node("recorder", "recorder_node", {"output_dir": str(work / "bags"), "bag_name": "soak",
                                                    "qos_depth": qos_depth, "max_bag_size_bytes": split_bytes})
         time.sleep(2.0)
@@ -211,10 +213,15 @@ def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2
     # memory after warm-up
     warm = 3600.0 / accel if hours >= 4 and accel > 0 else 0.25 * sim_wall
     growth: dict[str, float] = {}
+    level: dict[str, float] = {}
+    figures: dict[str, dict[str, float]] = {}
     for p in procs:
         samples = [(t, r) for t, r in p.rss]
-        g, _, _ = fk.rss_growth(samples, (samples[0][0] if samples else 0.0) + warm)
-        growth[p.name] = g
+        after = (samples[0][0] if samples else 0.0) + warm
+        g, base, peak = fk.rss_growth(samples, after)
+        lg, _, end = fk.rss_level_growth(samples, after)
+        growth[p.name], level[p.name] = g, lg
+        figures[p.name] = {"base_mib": base / 2**20, "peak_mib": peak / 2**20, "end_mib": end / 2**20}
     plot_rss(procs, work / "soak_rss.png", warm)
     splits = split_times(rec.log_text(), t0_epoch)
     (work / "soak_rss.json").write_text(json.dumps(  # the series behind the figure, to locate a creep later
@@ -232,17 +239,21 @@ def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2
     info = {"train_s": train_s, "sim_wall_s": sim_wall, "published": published, "monitor_received": recv,
             "bag_imu_messages": res.n_imu_messages, "bag_files": len(list(bag.glob("*.mcap"))),
             "positions": positions or "default (5)", "acceleration": accel, "rss_growth": growth,
+            "rss_level_growth": level, "rss_figures": figures,
             "rss_mb_end": {p.name: (p.rss[-1][1] / 2**20 if p.rss else None) for p in procs},
             "live_vs_offline_max_rel": worst, "differences": notes[:10], "offline_analysis_s": offline_s,
             "split_bytes": split_bytes, "qos_depth": qos_depth, "splits": len(splits),
             "split_finish_s_max": max((x[1] for x in splits), default=None),
-            "recorder_exit": rc_rec, "monitor_exit": rc_mon, "png": str(work / "soak_rss.png")}
+            "monitor_params": monitor_params or {}, "recorder_exit": rc_rec, "monitor_exit": rc_mon, "png": str(work / "soak_rss.png")}
     g_max = max((g for g in growth.values() if not math.isnan(g)), default=math.nan)
+    lg_max = max((g for g in level.values() if not math.isnan(g)), default=math.nan)
     rows = [
         _row(f"soak {hours:g} h train time: acceleration factor", "> 1 (faster than real time)", accel, "x",
              1.0, accel, accel > 1.0),
         _row("soak: RSS growth after warm-up (worst process)", "< 5 %", 100 * g_max, "%", None, None,
              bool(g_max < 0.05)),
+        _row("soak: RSS level growth after warm-up (median of the last 10 % vs the first 10 %, worst process)",
+             "< 5 %", 100 * lg_max, "%", None, None, bool(lg_max < 0.05)),
         _row("soak: IMU messages in bag / published", "1", res.n_imu_messages / published if published else None,
              "", published, None, res.n_imu_messages == published),
         _row("soak: live monitor summary vs offline analysis of the bag (max rel. diff)", "<= 1e-9", worst, "",
@@ -253,14 +264,14 @@ def soak(work: Path, hours: float, rate_factor: float = 0.0, sample_s: float = 2
 
 def run(quick: bool, hours: float | None = None, rate_factor: float = 0.0, out: Path | None = None,
         positions: list[str] | None = None, split_bytes: int = SPLIT_BYTES, qos_depth: int = QOS_DEPTH,
-        domain: int | None = None) -> list[dict]:
+        domain: int | None = None, monitor_params: dict[str, Any] | None = None) -> list[dict]:
     if hours is None:  # COMFORT_SOAK_HOURS lets run_all.py bound the full run (24 h takes ~1.5 h of wall time)
         hours = float(os.environ.get("COMFORT_SOAK_HOURS", "24"))
     h = 20.0 / 60.0 if quick else hours
     work = Path(out) if out else Path(tempfile.mkdtemp(prefix="bench_soak_"))
     try:
         rows, info = soak(work, h, rate_factor, positions=positions, split_bytes=split_bytes, qos_depth=qos_depth,
-                          domain=domain)
+                          domain=domain, monitor_params=monitor_params)
         print(json.dumps(info, indent=1, default=str))
     finally:
         if out is None:
@@ -282,9 +293,19 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"history depth of sim, monitor and recorder (default {QOS_DEPTH})")
     ap.add_argument("--domain", type=int, default=None,
                     help="ROS_DOMAIN_ID of the nodes (default: this process's ROS_DOMAIN_ID, else one from the pid)")
+    ap.add_argument("--monitor-param", action="append", default=[], metavar="NAME:=VALUE",
+                    help="extra monitor_node parameter (repeatable), e.g. odom_topic:='' to bisect a creep")
     a = ap.parse_args(argv)
     domain = a.domain if a.domain is not None else env_domain()
-    rows = run(a.quick, a.hours, a.rate_factor, a.out, a.positions, a.split_bytes, a.qos_depth, domain)
+    mparams: dict[str, Any] = {}
+    for kv in a.monitor_param:
+        k, sep, v = kv.partition(":=")
+        if not sep:
+            ap.error(f"--monitor-param {kv!r}: expected NAME:=VALUE")
+        import yaml
+
+        mparams[k] = yaml.safe_load(v) if v else ""
+    rows = run(a.quick, a.hours, a.rate_factor, a.out, a.positions, a.split_bytes, a.qos_depth, domain, mparams)
     print("\n| figure | goal | value | unit | baseline | ratio | pass |\n|---|---|---|---|---|---|---|")
     for r in rows:
         print("| " + " | ".join(f"{r[k]:.4g}" if isinstance(r[k], float) else str(r[k]) for k in

@@ -216,6 +216,24 @@ def rss_growth(samples: list[tuple[float, int]], after_s: float) -> tuple[float,
     return (peak - base) / base, base, peak
 
 
+def rss_level_growth(samples: list[tuple[float, int]], after_s: float) -> tuple[float, int, int]:
+    """(relative growth, base, end) of RSS samples (t_s, bytes): the median of the last 10 % of the samples
+    after ``after_s`` against the median of the first 10 % of them (the same base as :func:`rss_growth`).
+
+    The level at the end against the level after the warm-up, both as medians of the same number of samples:
+    a lasting rise counts, a single high sample (a transient such as a file split, gone a few seconds later)
+    does not; :func:`rss_growth` (the max of every later sample against that base) reports it. A creep that
+    flattens still shows here in full, since the end level is measured at the end (reliability.md, session 6).
+    """
+    later = [r for t, r in samples if t >= after_s]
+    if len(later) < 2:
+        return float("nan"), 0, 0
+    k = max(1, len(later) // 10)
+    head, tail = sorted(later[:k]), sorted(later[-k:])
+    base, end = head[len(head) // 2], tail[len(tail) // 2]
+    return (end - base) / base, base, end
+
+
 def rss_plateau(samples: list[tuple[float, int]]) -> tuple[float, int, int]:
     """(relative growth, peak of the first half, peak of the second half) of RSS samples (t_s, bytes).
 

@@ -109,6 +109,13 @@ STALE_CHECK_PERIOD_S = 0.1
 #: the main loop waits event-driven from this long (stamp time, s) before a C_C hop completes
 HOP_GUARD_S = 0.03
 LATENCY_RESERVOIR = 4096
+#: most messages taken from one IMU subscription per poll. Draining a queue "until empty" is unbounded
+#: whenever messages arrive faster than they are taken (a flood, a slowed process): the pending list, its
+#: decoded arrays and every message's bytes and info dict grow with the backlog, and pymalloc keeps the
+#: arenas of the largest batch ever taken (reliability.md, 24 h soak of session 6). With the cap the backlog
+#: stays in the subscription's DDS queue (bounded by ``qos_depth``), and the loop polls again at once
+#: while a queue still holds messages. 2048 messages = ~2 MB of Python objects, >10 C_C hops at 200 Hz.
+MAX_TAKE_PER_POLL = 2048
 #: the executor is spun when a service request waits (the wait set wakes on it) and, as a fallback
 #: for anything else on the main node, this often (s); a round costs ~1 ms of Python
 EXECUTOR_FALLBACK_S = 2.0
@@ -418,6 +425,11 @@ class ComfortMonitor:
         self.prefetches = 0
         self.prefetch_cpu_ms = 0.0
         self.records = 0
+        #: largest batch taken from one subscription in one poll, and polls that stopped at the cap
+        #: (MAX_TAKE_PER_POLL) with messages still queued: the loop then polls again without sleeping
+        self.take_max = 0
+        self.take_capped = 0
+        self.more_queued = False
         #: JSON text of records published in this poll, by id(record), reused for output_file
         self._texts: dict[int, str] = {}
         #: outputs of this poll's pushes whose windows are published (their records by output index)
@@ -554,16 +566,21 @@ class ComfortMonitor:
         from sensor_msgs.msg import Imu
 
         path_c0: float | None = None
+        self.more_queued = False
         for topic, sub in self.subs.items():
             batch = self.pending[topic]
             n0 = len(batch)
             with sub.handle:
-                while True:
+                for _ in range(MAX_TAKE_PER_POLL):
                     taken = sub.handle.take_message(Imu, True)
                     if taken is None:
                         break
                     batch.append(taken)
+                else:  # stopped at the cap: the queue may hold more, the main loop polls again at once
+                    self.more_queued = True
+                    self.take_capped += 1
             n_new = len(batch) - n0
+            self.take_max = max(self.take_max, n_new)
             if n_new:
                 taken_total += n_new
                 if self.first_rx is None:
@@ -960,6 +977,7 @@ class ComfortMonitor:
             "hop_push_unfiltered": self.hop_push_unfiltered.percentiles(),
             "prefetch": {"enabled": bool(self.p["prefetch"]), "calls": self.prefetches,
                          "cpu_ms": round(self.prefetch_cpu_ms, 3)},
+            "take": {"max_per_poll": self.take_max, "cap": MAX_TAKE_PER_POLL, "capped_polls": self.take_capped},
             "pipeline": pipe, "errors": self.errors, "gc_pauses": self.gc_pauses.summary(),
             "active_s": (self.last_rx - self.first_rx) if self.first_rx and self.last_rx else 0.0,
         }
@@ -1043,6 +1061,9 @@ def run(argv: list[str]) -> int:
             # event-driven near a hop's end (wake when a message or request arrives), else sleep until
             # a pending batch, a job or the hop's last samples are due
             monitor.prefetch_idle()  # idle before the hop's last burst: filter what it holds now
+            if monitor.more_queued:  # a queue still holds messages (MAX_TAKE_PER_POLL): no sleep
+                service_ready = False
+                continue
             until = min(next_spin, next_job, monitor.next_due(t), t + period)
             quiet = monitor.hop_horizon_s() - HOP_GUARD_S
             if quiet > 0.002:
