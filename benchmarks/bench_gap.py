@@ -102,7 +102,17 @@ def _report(s: dict, json_out: str | None, verbose: bool) -> None:
         Path(json_out).write_text(json.dumps(s, indent=1, default=float))
     if verbose:
         print(confusion_text(s))
-        print("median parameter error: " + ", ".join(f"{a} {100 * b:.0f} %" for a, b in s["param_error_median"].items()))
+        print("median parameter error (reported fit: a two-effect case's second member from its conditional fit): "
+              + ", ".join(f"{a} {100 * b:.0f} %" for a, b in s["param_error_median"].items()))
+        print("median parameter error, unconditional (first-stage) fits as read before session 6: "
+              + ", ".join(f"{a} {100 * b:.0f} %" for a, b in s.get("param_error_median_stage1", {}).items()))
+        print(f"all cases (K = {s['k']}): top-1 {s['top1']:.3f}, top-2 {s['top2']:.3f}, named exactly {s['named_exactly']:.3f}; "
+              f"cases the oracle calls separable ({s['k_separable']}): top-1 {s.get('top1_separable', float('nan')):.3f}, "
+              f"top-2 {s['top2_separable']:.3f}, named exactly {s.get('named_exactly_separable', float('nan')):.3f}")
+        for c in s["cases"]:
+            if not (c["top1"] and c["top2"]):
+                print(f"  miss: hidden {dict(c['hidden'])} ranked {c['ranking'][:3]} named {c['identified']} "
+                      f"oracle share {c.get('oracle_share') or c['separability']}")
         print(f"named exactly {s['named_exactly']:.3f} (earlier pair rule {s['named_exactly_fit_only']:.3f}); "
               f"spurious second effect in {s['spurious_second']}/{s['k_single']} single-effect cases; second effect "
               f"not named in {s['missed_second']}/{s['k'] - s['k_single']} two-effect cases; alignment error max "

@@ -183,3 +183,111 @@ def test_polygon_line_in_the_top_band_over_a_raised_floor() -> None:
     assert ev.init["order"] == 8 and ev.init["bogie"] == "front_bogie"
     assert ev.score > 0.4
     assert BY_KEY["wheel_flat"].evidence(ctx).score < 0.3
+
+
+# ------------------------------------------------------------------ soft track against the rescalings
+def _hw(f: np.ndarray, kt_scale: float) -> np.ndarray:
+    """Wheelset on the track spring under the primary (bogie still), reference model's nominal values:
+    H_w = (k_t + iω·c_t) / (k_t + k_1 - ω²·m_w + iω·c_t)."""
+    v = sg.Vehicle()
+    w = 2 * np.pi * np.asarray(f, dtype=float)
+    kt = v.k_t * kt_scale
+    return (kt + 1j * w * v.c_t) / (kt + v.k1 - w**2 * v.m_w + 1j * w * v.c_t)
+
+
+def _carbody_frf(e: sg.Effects, f: np.ndarray) -> np.ndarray:
+    """|acceleration / rail input|² at the five sensors, wheelset inputs summed in power, from the
+    reference model's own M, C, K (its equations, no simulation)."""
+    v = sg.Vehicle()
+    m, c, k, ku, cu, rows, _ = sg.vertical_model(v, e, np.array([9.0, 5.0, 0.0, -5.0, -9.0]))
+    out = []
+    for fi in f:
+        w = 2 * np.pi * fi
+        h = np.linalg.solve(-(w**2) * m + 1j * w * c + k, ku + 1j * w * cu)
+        out.append(np.sum(np.abs(-(w**2) * rows @ h) ** 2, axis=1))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("kt_scale", [1.0, 0.3, 0.16])
+def test_p2_resonance_of_the_reference_model(kt_scale: float) -> None:
+    """The reference model's wheelset modes sit at f_P2 = sqrt((k_t + k_1)/m_w)/2π within 5 % (46 Hz;
+    25 and 19 Hz for a track x0.3 / x0.16), the closed form of a wheelset on the track spring under a
+    still bogie (m_b = 1.4 m_w, so the bogie moves a little)."""
+    v = sg.Vehicle()
+    m, c, k, *_ = sg.vertical_model(v, sg.Effects(kt_scale=kt_scale), np.zeros(1))
+    f_modes = np.sqrt(np.abs(np.linalg.eigvals(np.linalg.solve(m, k)))) / (2 * np.pi)
+    f_p2 = np.sqrt((v.k_t * kt_scale + v.k1) / v.m_w) / (2 * np.pi)
+    assert np.min(np.abs(f_modes / f_p2 - 1)) < 0.05
+
+
+def test_soft_track_reshapes_above_the_rigid_band_the_rescalings_do_not() -> None:
+    """Reference model, 16-100 Hz at the bogie sensors: a track x0.2 multiplies the car-body response at
+    every position by the same factor (the wheelsets' input: spread over positions < 0.1 dB) that swings
+    by > 15 dB (P2 moved from 46 to 21 Hz) and follows |H_w(0.2)/H_w(1)|² of the closed form within
+    3 dB at the bands below and at the new P2 (its excess) and in sign above it (its deficit); a payload
+    x1.5 changes it by the constant -20·log10(1.5) dB, a secondary damping x2 by +20·log10(2) dB,
+    within 0.7 dB (above the rigid modes the car body is driven through the secondary damper)."""
+    f = np.array([16.0, 20.0, 25.0, 31.5, 40.0, 50.0, 63.0, 80.0, 100.0])
+    base = _carbody_frf(sg.Effects(), f)
+    soft = 10 * np.log10(_carbody_frf(sg.Effects(kt_scale=0.2), f) / base)
+    assert np.max(np.ptp(soft, axis=1)) < 0.1
+    assert np.ptp(soft[:, 0]) > 15.0
+    closed = 20 * np.log10(np.abs(_hw(f, 0.2) / _hw(f, 1.0)))
+    below = f <= 21.0
+    assert np.max(np.abs(soft[below, 0] - closed[below])) < 3.0
+    assert np.all(np.sign(soft[f >= 40, 0]) == np.sign(closed[f >= 40])) and np.all(soft[f >= 40, 0] < -5)
+    for e, expect in ((sg.Effects(payload_scale=1.5), -20 * np.log10(1.5)), (sg.Effects(c2_scale=2.0), 20 * np.log10(2.0))):
+        d = 10 * np.log10(_carbody_frf(e, f) / base)[:, [0, 4]]
+        assert np.max(np.abs(d - expect)) < 0.7
+
+
+def _shaped(base: dict, gain_z, gain_y=None, extra_noise: float = 0.0, seed: int = 9) -> dict:  # noqa: ANN001
+    rng = np.random.default_rng(seed)
+    out = {}
+    for p, a in base.items():
+        cols = [a[:, 0], _shape(a[:, 1], gain_y) if gain_y else a[:, 1], _shape(a[:, 2], gain_z)]
+        b = np.column_stack(cols)
+        out[p] = b + (rng.normal(0, extra_noise * np.sqrt(FS / 2), b.shape) if extra_noise else 0.0)
+    return out
+
+
+def _rec(acc: dict) -> Recording:
+    return Recording(T, np.full(N, 30.0), X, acc, "sim")
+
+
+def test_track_family_names_the_track_where_the_p2_gap_is() -> None:
+    """Synthetic (band-limited noise over 0.3-60 Hz, floor 3e-4 (m/s²)/√Hz): the measured vertical is
+    the user's shaped by the closed-form |H_w(0.25)/H_w(1)| at every position. The track fitted at x0.3
+    explains the vibration-dominated bands above 14 Hz; a payload-like flat -2 dB above 8 Hz on both
+    axes and a noise floor raised x1.25 do not: weight of the track > 0.8, and the stage-1 arbitration
+    puts the track first though its unarbitrated score was a third of the rival's. The reverse (the
+    gap is the flat rescaling, the track fitted to it) gives the track no weight."""
+    from comfort_nodes.diagnosis.diagnose import CandidateResult, _apply_track_family, track_family
+
+    base = _base()
+
+    def track(s: float):  # noqa: ANN202
+        return lambda f: np.abs(_hw(f, s) / _hw(f, 1.0))
+
+    def flat(db: float):  # noqa: ANN202
+        g = 10 ** (db / 20)
+        return lambda f: 1 + (g - 1) / (1 + (8.0 / np.maximum(f, 1e-3)) ** 4)
+
+    meas = _shaped(base, track(0.25))
+    ctx = _ctx(meas, base)
+    sims = {"track_stiffness": _rec(_shaped(base, track(0.3))), "payload": _rec(_shaped(base, flat(-2.0), flat(-2.0))),
+            "sensor_noise": _rec(_shaped(base, lambda f: np.ones_like(f), extra_noise=2.25e-4))}
+    fam = track_family(ctx, sims, 3e-4, None)
+    assert fam["n_bands"] >= 10 and fam["e_track"] > 0.8 and fam["w_track"] > 0.8, fam
+
+    def cand(key: str, score: float, params: dict) -> CandidateResult:
+        return CandidateResult(key, key, "", 0.5, [], [], params, 1.0, 0.9, 0.1, score, sims[key])
+
+    by = {"track_stiffness": cand("track_stiffness", 0.03, {"scale": 0.3}),
+          "payload": cand("payload", 0.09, {"mass_scale": 1.26}),
+          "sensor_noise": cand("sensor_noise", 0.05, {"density_mps2_rthz": 2.25e-4})}
+    _apply_track_family(ctx, by, 3e-4, None, 0.2)
+    assert max(by, key=lambda k: by[k].score) == "track_stiffness"
+
+    rescaled = _ctx(_shaped(base, flat(-2.0), flat(-2.0)), base)
+    assert track_family(rescaled, sims, 3e-4, None)["w_track"] < 0.1

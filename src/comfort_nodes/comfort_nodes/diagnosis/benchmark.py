@@ -68,6 +68,11 @@ class CaseResult:
     separability: dict = field(default_factory=dict)
     pair_tried: list[str] = field(default_factory=list)  # the best pair tried ([] if none passed the fit stage)
     pair_rule: dict = field(default_factory=dict)  # Diagnosis.pair_rule
+    param_error_stage1: dict = field(default_factory=dict)  # the same read on the unconditional (first-stage) fits
+    # every case: share of the user model's band-level distance (fitting part) the hidden effect(s) with their
+    # true parameters remove (single effect: (D_user - D_true) / D_user; two effects: ``separability``);
+    # reported per case to tell an effect the data hardly show from a ranking error, never used in scoring
+    oracle_share: dict = field(default_factory=dict)
     diagnosis: Diagnosis | None = field(default=None, repr=False)
 
     @property
@@ -176,11 +181,12 @@ def run_case(case: Case, seed: int, keep: bool = False) -> CaseResult:
     hidden = set(case.hidden)
     top1 = bool(rank and rank[0] in hidden)
     top2 = hidden <= set(rank[:2])
-    perr = {}
+    perr, perr1 = {}, {}
     fit_red, held = 0.0, float("nan")
     for c in d.candidates:
         if c.key in hidden:
-            perr[c.key] = param_error(c.key, case.hidden[c.key], c.params)
+            perr1[c.key] = param_error(c.key, case.hidden[c.key], c.params)
+            perr[c.key] = param_error(c.key, case.hidden[c.key], reported_params(d, c.key, len(hidden)))
     best = d.combination if (d.combination and len(hidden) == 2) else (d.candidates[0] if d.candidates else None)
     attributable = float("nan")
     if best is not None and top1 and best.held_out:
@@ -188,12 +194,27 @@ def run_case(case: Case, seed: int, keep: bool = False) -> CaseResult:
         held = best.held_out.get("mean_reduction_band_db", float("nan"))
         attributable = _attributable(case, d, best)
     sep = separability(case, d) if len(hidden) == 2 else {}
+    share = sep or oracle_share(case, d)
     return CaseResult(case, rank, d.identified, top1, top2, perr, held, attributable, fit_red,
                       abs(d.alignment.offset_m - case.offset_m), time.perf_counter() - t0, d.n_sims,
                       [c.key for c in sorted(d.candidates, key=lambda c: -c.signature_score)],
                       diagnosis=d if keep else None, separability=sep,
                       pair_tried=d.pair.key.split("+") if d.pair is not None and d.identified else [],
-                      pair_rule=d.pair_rule)
+                      pair_rule=d.pair_rule, param_error_stage1=perr1, oracle_share=share)
+
+
+def reported_params(d: Diagnosis, key: str, n_hidden: int) -> dict:
+    """The fitted parameters the diagnosis reports for ``key``: the first-ranked effect's own fit; in a
+    two-effect case any other effect's *conditional* fit, given the first-ranked one (the greedy stage
+    that ranked it second: ``Diagnosis.runner_up``, the pair's second member), when it was refitted there;
+    else its unconditional (first-stage) fit. (Session 5 read the unconditional fit for every effect: a
+    conicity x2.14 behind sensor noise, named second, was scored on its fit *without* the noise: 87 %.)"""
+    first = d.candidates[0].key if d.candidates else None
+    if n_hidden == 2 and key != first:
+        for u in d.runner_up:
+            if u["key"] == key and u.get("fitted") and u.get("params"):
+                return u["params"]
+    return next((c.params for c in d.candidates if c.key == key), {})
 
 
 def _effect_off(oracle: sg.SurrogateScenario, key: str, user: sg.SurrogateScenario) -> None:
@@ -223,6 +244,17 @@ def separability(case: Case, d: Diagnosis) -> dict:
         d_wo = obj(SurrogateBackend(o).simulate({}, d.measured.t_s, d.measured.speed_mps, d.x0_m))
         out[k] = float((d_wo - d_all) / d_wo) if d_wo > 0 else 0.0
     return out
+
+
+def oracle_share(case: Case, d: Diagnosis) -> dict:
+    """Single-effect case: (D_user - D_true) / D_user on the fitting part, D_true being the distance left
+    by the user's model with the hidden effect at its true parameters (model-form noise only remains)."""
+    obj = Objective(d.measured, split_mask(d.measured))
+    full = case.user.copy()
+    full.effects = copy.deepcopy(case.truth.effects)
+    d_all = obj(SurrogateBackend(full).simulate({}, d.measured.t_s, d.measured.speed_mps, d.x0_m))
+    d_user = obj(d.baseline)
+    return {k: float((d_user - d_all) / d_user) if d_user > 0 else 0.0 for k in case.hidden}
 
 
 def _attributable(case: Case, d: Diagnosis, best) -> float:  # noqa: ANN001
@@ -289,9 +321,12 @@ def summarise(results: list[CaseResult]) -> dict:
     held = [r.held_out_reduction for r in results if r.top1 and np.isfinite(r.held_out_reduction)]
     attr = [r.held_out_attributable for r in results if r.top1 and np.isfinite(r.held_out_attributable)]
     perr: dict[str, list[float]] = {}
+    perr1: dict[str, list[float]] = {}
     for r in results:
         for key, e in r.param_error.items():
             perr.setdefault(key, []).append(e)
+        for key, e in getattr(r, "param_error_stage1", r.param_error).items():  # older pickles: no stage-1 copy
+            perr1.setdefault(key, []).append(e)
     sig1 = [bool(r.signature_ranking and r.signature_ranking[0] in r.case.hidden) for r in results]
     separable = [r for r in results if all(v >= SEPARABLE for v in r.separability.values())]
     return {
@@ -309,8 +344,10 @@ def summarise(results: list[CaseResult]) -> dict:
         "held_out_reduction_mean": float(np.mean(held)) if held else float("nan"),
         "held_out_attributable_mean": float(np.mean(attr)) if attr else float("nan"),
         "fit_reduction_mean": float(np.mean([r.fit_reduction for r in results if r.top1])) if held else float("nan"),
-        "param_error_median": {k: float(np.median([x for x in v if np.isfinite(x)])) for k, v in perr.items()
-                               if any(np.isfinite(x) for x in v)},
+        "param_error_median": _medians(perr),
+        "param_error_median_stage1": _medians(perr1),
+        "top1_separable": float(np.mean([r.top1 for r in separable])) if separable else float("nan"),
+        "named_exactly_separable": float(np.mean([r.named_exactly for r in separable])) if separable else float("nan"),
         "offset_error_m_max": float(max((r.offset_error_m for r in results), default=0.0)),
         "seconds_per_case": float(np.mean([r.seconds for r in results])) if results else 0.0,
         "confusion": {"labels": keys, "matrix": conf.tolist()},
@@ -318,9 +355,15 @@ def summarise(results: list[CaseResult]) -> dict:
                    "top2": r.top2, "held_out_reduction": r.held_out_reduction,
                    "held_out_attributable": r.held_out_attributable, "param_error": r.param_error,
                    "speed_mps": r.case.speed_mps, "check_speed_mps": r.case.check_speed_mps,
-                   "separability": r.separability, "pair_tried": r.pair_tried, "pair_rule": r.pair_rule}
+                   "separability": r.separability, "oracle_share": getattr(r, "oracle_share", {}),
+                   "pair_tried": r.pair_tried, "pair_rule": r.pair_rule}
                   for r in results],
     }
+
+
+def _medians(errs: dict[str, list[float]]) -> dict[str, float]:
+    return {k: float(np.median([x for x in v if np.isfinite(x)])) for k, v in errs.items()
+            if any(np.isfinite(x) for x in v)}
 
 
 def confusion_text(summary: dict) -> str:

@@ -281,11 +281,13 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
                                        _clean(fr.params), ctx.d0, fr.distance_db, red, _score(red, ev.score) * tol,
                                        fr.sim))
     family = _apply_family(ctx, {r.key: r for r in results}, mode_hz is not None)
+    track1 = _apply_track_family(ctx, {r.key: r for r in results}, floor, mode_hz, param_tolerance)
     results.sort(key=lambda r: -r.score)
     combo = None
     pair_red2 = 0.0
     runner_up: list[dict] = []
     family2: dict = {}
+    track2: dict = {}
     if len(results) >= 2 and results[0].score > 0.02 and results[0].sim is not None:
         best = results[0]
         assert best.sim is not None
@@ -312,11 +314,13 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
                                    mode_hz is not None and best.key != "flexible_modes")
             fac2 = {"payload": family2["factor_payload"], "suspension": family2["factor_suspension"]}
             fam_red = max(v[1] for v in fam.values())
+        fac3, track2 = _track_family_stage2(ctx2, stage2, fam_red if len(fam) == 2 else None, fac2, mode_hz,
+                                            param_tolerance, floor)
         for r, ev, fr, red2 in stage2:
             if r.key in FAMILY and len(fam) == 2:
                 red2 = fam_red  # one rigid-mode gap: the family's shrink, shared out by the physics (fac2)
             tol = tolerance_factor(r.key, fr.params, param_tolerance, floor, mode_hz)
-            f2 = fac2.get(r.key, 1.0)
+            f2 = fac2.get(r.key, 1.0) * fac3.get(r.key, 1.0)
             conditional.append((_score(red2, ev.score) * tol * f2, r.key))
             runner_up.append({"key": r.key, "signature_score": round(ev.score, 4), "fitted": True,
                               "reduction": float(red2), "tolerance_factor": tol, "family_factor": f2,
@@ -356,7 +360,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
     return Diagnosis(meas, base, al, x0, bands, sections, events, before, results, combo, sig, check_runs,
                      getattr(backend, "name", "backend"), getattr(backend, "n_sims", 0) - n0, backend.wheel_radius_m,
                      runner_up, pair, rule, family_alternative(results) if combo is None else None,
-                     {"stage1": family, "stage2": family2})
+                     {"stage1": family, "stage2": family2, "track_stage1": track1, "track_stage2": track2})
 
 
 def _apply_family(ctx: Context, by_key: dict[str, CandidateResult], bending_informative: bool) -> dict:
@@ -376,6 +380,124 @@ def _apply_family(ctx: Context, by_key: dict[str, CandidateResult], bending_info
     (p.evidence_for if fam["w_payload"] > 0.5 else p.evidence_against).append(note)
     (s.evidence_for if fam["w_payload"] <= 0.5 else s.evidence_against).append(note)
     return fam
+
+
+TRACK_RIVALS = ("payload", "suspension", "sensor_noise")  # rescalings that cannot move a resonance above the rigid band
+P2_SNR = 4.0  # a band is vibration-dominated when the model's power is > 4x (6 dB) its sensor-noise floor's
+P2_MIN_GAP_DB = 1.5  # rms gap (dB) over those bands below which there is nothing there to arbitrate
+
+
+def p2_bands(ctx: Context, floor_density: float, mode_hz: float | None) -> np.ndarray:
+    """Mask (npos, nb) of the objective's vertical one-third-octave bands (fitting part) above the rigid
+    band and the first bending mode (lower band edge >= max(14 Hz, 1.3 x the model's bending frequency):
+    10.5 Hz ±15 % in the reference model) where the user's model's vibration stands > 6 dB above its
+    sensor-noise floor (``floor_density``, (m/s²)/√Hz; bands at the floor carry the floor, not the
+    vehicle). Between these edges lies the wheelset-on-track (P2) region."""
+    f_lo = max(14.0, 1.3 * mode_hz) if mode_hz else 14.0
+    floor = floor_density**2 * (ctx.obj.hi - ctx.obj.lo)  # (nb,)
+    return (ctx.obj.lo[None, :] >= f_lo) & (ctx.p0[:, :, -1] > P2_SNR * floor[None, :])
+
+
+def track_family(ctx: Context, sims: dict[str, Recording], floor_density: float, mode_hz: float | None) -> dict:
+    """Soft track against payload / suspension / sensor noise, by where the fitted change lies.
+
+    The track spring k_t is under every wheelset: the wheelset's vertical response to the rail,
+    H_w(ω) = (k_t + iω·c_t) / (k_t + k_1 - ω²·m_w + iω·c_t) (primary k_1 above, bogie nearly still at
+    these frequencies), multiplies the input of every wheelset alike, so a k_t change multiplies the
+    car-body spectrum at *every* position by |H_w(s·k_t)/H_w(k_t)|²: a resonance moved with
+    f_P2 ≈ sqrt((k_t + k_1)/m_w)/2π (46 Hz in the reference model; 18-25 Hz at x0.16-0.3), an excess
+    below the model's P2 and a deficit above it, vertical only, *above* the rigid band. Nothing in the
+    rigid-body family does that: above the rigid modes the car body is driven through the secondary
+    damper, a = c_2·s·z_bogie / (M·m_c), so a payload M or a suspension scale changes the spectrum there by
+    a constant factor (c/M)² (-20·log10 M dB, 20·log10 c dB; reference model: flat within 0.5 dB over
+    16-100 Hz at the bogies), and a sensor-noise floor changes only the bands where the model's vibration
+    is at the floor. So on the vibration-dominated bands above the rigid band (:func:`p2_bands`) the
+    share of the gap G = meas/model (dB) each fitted candidate explains, e = 1 - Σ(G - Δ)² / ΣG² with
+    Δ = fitted/model (dB), says which one changes the spectrum where the gap is.
+
+    Weight of the track ``w`` = [the track explains > 50 % there] × [> 25 points more than the best
+    rival] × [a gap there: rms > P2_MIN_GAP_DB]; applied (by the caller) only when w > 0.5, i.e. when the
+    physics speaks for the track: the track and the best-scored rival share the higher score,
+    0.25 + 0.75·w / 0.25 + 0.75·(1 - w), as in :func:`rigid_family`.
+    """
+    mask = p2_bands(ctx, floor_density, mode_hz)
+    out: dict = {"n_bands": int(mask.sum()), "w_track": 0.0, "explained": {}}
+    if mask.sum() < 2 or "track_stiffness" not in sims:
+        return out
+    g = 10 * np.log10(ctx.obj.pm[:, :, -1] / np.maximum(ctx.p0[:, :, -1], 1e-30))[mask]
+    g2 = float(np.sum(g**2))
+    out["gap_rms_db"] = float(np.sqrt(np.mean(g**2)))
+    if g2 <= 0:
+        return out
+    for key, sim in sims.items():
+        dl = 10 * np.log10(np.maximum(ctx.obj.powers(sim)[:, :, -1], 1e-30) / np.maximum(ctx.p0[:, :, -1], 1e-30))[mask]
+        out["explained"][key] = float(1 - np.sum((g - dl) ** 2) / g2)
+    e_t = out["explained"]["track_stiffness"]
+    e_r = max([v for k, v in out["explained"].items() if k != "track_stiffness"], default=0.0)
+    w = _sig((e_t - 0.5) / 0.1) * _sig((e_t - e_r - 0.25) / 0.08) * _sig((out["gap_rms_db"] - P2_MIN_GAP_DB) / 0.4)
+    out.update({"w_track": float(w), "e_track": e_t, "e_rival": float(e_r),
+                "factor_track": 0.25 + 0.75 * w, "factor_rival": 0.25 + 0.75 * (1 - w)})
+    return out
+
+
+def _apply_track_family(ctx: Context, by_key: dict[str, CandidateResult], floor_density: float,
+                        mode_hz: float | None, param_tolerance: float) -> dict:
+    """Stage-1 arbitration of :func:`track_family`: when the fitted track (beyond the parameter tolerance)
+    explains the vibration-dominated P2 bands and a rival does not, the track takes the higher score."""
+    t = by_key.get("track_stiffness")
+    rivals = [by_key[k] for k in TRACK_RIVALS if k in by_key and by_key[k].sim is not None and by_key[k].params]
+    if t is None or t.sim is None or not t.params or not rivals:
+        return {}
+    if tolerance_factor(t.key, t.params, param_tolerance) < 0.5:
+        return {}
+    fam = track_family(ctx, {t.key: t.sim, **{r.key: r.sim for r in rivals}}, floor_density, mode_hz)
+    if fam["w_track"] <= 0.5:
+        return fam
+    top = max([t.score, *[r.score for r in rivals]])
+    t.score = max(t.score, top * fam["factor_track"])
+    for r in rivals:
+        r.score = min(r.score, top * fam["factor_rival"])
+    note = (f"P2 region ({fam['n_bands']} vibration-dominated vertical bands above the rigid band, gap rms "
+            f"{fam['gap_rms_db']:.1f} dB): the fitted track explains {100 * fam['e_track']:.0f} %, the best of payload / "
+            f"suspension / sensor noise {100 * fam['e_rival']:.0f} % (they change it by a constant factor or not at all): "
+            f"weight of the track {fam['w_track']:.2f}")
+    t.evidence_for.append(note)
+    for r in rivals:
+        r.evidence_against.append(note)
+    return fam
+
+
+def _track_family_stage2(ctx2: Context, stage2: list[tuple], fam_red: float | None, fac2: dict,
+                         mode_hz: float | None, param_tolerance: float, floor: float) -> tuple[dict, dict]:
+    """The same arbitration given the best effect (conditional stage): returns per-key score factors
+    (track up to the best rival's conditional score, rivals down) and the evidence."""
+    by = {r.key: (ev, fr, red2) for r, ev, fr, red2 in stage2}
+    if "track_stiffness" not in by or not any(k in by for k in TRACK_RIVALS):
+        return {}, {}
+    t_fr = by["track_stiffness"][1]
+    if not t_fr.params or tolerance_factor("track_stiffness", t_fr.params, param_tolerance) < 0.5:
+        return {}, {}
+    rivals = [k for k in TRACK_RIVALS if k in by and by[k][1].params]
+    fam = track_family(ctx2, {"track_stiffness": t_fr.sim, **{k: by[k][1].sim for k in rivals}},
+                       noise_floor_density(ctx2), mode_hz)
+    if fam["w_track"] <= 0.5 or not rivals:
+        return {}, fam
+
+    def pre(k: str) -> float:
+        ev, fr, red2 = by[k]
+        red = fam_red if (fam_red is not None and k in FAMILY) else red2
+        return _score(red, ev.score) * tolerance_factor(k, fr.params, param_tolerance, floor, mode_hz) * fac2.get(k, 1.0)
+
+    scores = {k: pre(k) for k in ["track_stiffness", *rivals]}
+    top = max(scores.values())
+    fac = {}
+    st = scores["track_stiffness"]
+    if st > 0:
+        fac["track_stiffness"] = max(1.0, top * fam["factor_track"] / st)
+    for k in rivals:
+        if scores[k] > 0:
+            fac[k] = min(1.0, top * fam["factor_rival"] / scores[k])
+    return fac, fam
 
 
 ALTERNATIVE_SHARE = 0.6  # the other family member explains >= 60 % of what the best one does, alone
