@@ -10,7 +10,8 @@ What is timed, honestly:
 - serial: ``run_bags(workers=1)`` in this process (imports and filter designs warmed by one bag
   first), each bag analysed and its tables + summary.json written (no figures), as the CLI does;
 - parallel: ``run_bags(workers=2, scheduler=...)`` on a cluster that is already started and whose
-  workers were warmed the same way; the same work, and the outputs are written by the workers
+  workers were warmed the same way (one bag as a task on each worker, so in the executor thread that
+  runs the bags later, with its own malloc arena); the same work, and the outputs are written by the workers
   (only the BagResult is shipped back, for the fleet summary). Time from submit to the last result.
 - the same including the LocalCluster start-up (what a one-off command line run pays: the figure
   with "including" in its name);
@@ -45,6 +46,7 @@ from typing import Any
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_bigbag import write_big_bag  # noqa: E402
+import numpy as np  # noqa: E402
 
 from comfort_nodes.analysis.fleet import local_cluster, run_bags  # noqa: E402
 from comfort_nodes.analysis.mapping import Mapping  # noqa: E402
@@ -91,13 +93,17 @@ def _plain_cluster(workers: int) -> Any:
                         dashboard_address=None, worker_dashboard_address=None, silence_logs=50)
 
 
-def _parallel(bags: list[Path], m: Mapping, out: Path, make: Any, plain_order: bool = False) -> dict[str, Any]:
-    """Start a 2-worker cluster with ``make``, warm it, run the bags; times and worker CPU."""
+def _parallel(bags: list[Path], m: Mapping, out: Path, make: Any, plain_order: bool = False,
+              reps: int = 1) -> dict[str, Any]:
+    """Start a 2-worker cluster with ``make``, warm it, then ``reps`` times: the bags serially in this
+    process, then on the cluster (alternated, so a drift of the machine's speed hits both alike).
+    Times, this process's CPU for the serial runs and each worker's CPU for the parallel ones."""
     from distributed import Client
 
     t = time.perf_counter()
     cluster = make(2)
     t_start = time.perf_counter() - t
+    rec: dict[str, list] = {"t_serial": [], "cpu_serial": [], "t": [], "worker_cpu": []}
     try:
         addr = cluster.scheduler_address
         with Client(addr) as c:
@@ -105,26 +111,38 @@ def _parallel(bags: list[Path], m: Mapping, out: Path, make: Any, plain_order: b
             assert len(info) == 2 and all(w["nthreads"] == 1 for w in info.values())
             pids = c.run(os.getpid)
             assert os.getpid() not in pids.values()  # worker processes, not threads of this one
-            c.run(_warm, str(bags[0]))
-            cpu0 = c.run(_cpu)
-            t = time.perf_counter()
-            if plain_order:  # the previous run_bags: input order, no priorities
-                from comfort_nodes.analysis import fleet
+            # warm each worker in the thread its tasks run in (the executor thread, not the event loop that
+            # client.run uses): a thread's first bag also grows its own glibc malloc arena, ~0.4 s of page
+            # faults on a 30 min bag that the serial process had paid in its warm-up
+            warm = [c.submit(_warm, str(bags[0]), workers=[w], allow_other_workers=False, pure=False,
+                             key=f"warm-{w}") for w in info]
+            c.gather(warm)
+            del warm
+            for r in range(reps):
+                shutil.rmtree(out, ignore_errors=True)
+                c0, t = _cpu(), time.perf_counter()
+                serial = run_bags(bags, m, out / "serial", workers=1, figures=False)
+                rec["t_serial"].append(time.perf_counter() - t)
+                rec["cpu_serial"].append(_cpu() - c0)
+                cpu0 = c.run(_cpu)
+                t = time.perf_counter()
+                if plain_order:  # the previous run_bags: input order, no priorities
+                    from comfort_nodes.analysis import fleet
 
-                saved = fleet.submit_order
-                fleet.submit_order = lambda b: list(range(len(b)))
-                try:
-                    res = run_bags(bags, m, out, workers=2, scheduler=addr, figures=False)
-                finally:
-                    fleet.submit_order = saved
-            else:
-                res = run_bags(bags, m, out, workers=2, scheduler=addr, figures=False)
-            t_par = time.perf_counter() - t
-            cpu1 = c.run(_cpu)
+                    saved = fleet.submit_order
+                    fleet.submit_order = lambda b: list(range(len(b)))
+                    try:
+                        res = run_bags(bags, m, out / "par", workers=2, scheduler=addr, figures=False)
+                    finally:
+                        fleet.submit_order = saved
+                else:
+                    res = run_bags(bags, m, out / "par", workers=2, scheduler=addr, figures=False)
+                rec["t"].append(time.perf_counter() - t)
+                cpu1 = c.run(_cpu)
+                rec["worker_cpu"].append([cpu1[k] - cpu0[k] for k in cpu0])
     finally:
         cluster.close()
-    wcpu = [cpu1[k] - cpu0[k] for k in cpu0]
-    return {"t": t_par, "t_start": t_start, "res": res, "worker_cpu": wcpu}
+    return {**rec, "t_start": t_start, "res": res, "serial": serial}
 
 
 _CAPACITY_CHILD = """
@@ -187,23 +205,28 @@ def run(quick: bool, ab: bool = False) -> list[dict]:
         m = Mapping()
         run_bags(bags[:1], m, None, workers=1)  # warm imports and filter designs
         load0 = os.getloadavg()[0]
-        c0, t = _cpu(), time.perf_counter()
-        serial = run_bags(bags, m, work / "serial", workers=1, figures=False)
-        t_serial, cpu_serial = time.perf_counter() - t, _cpu() - c0
-        par = _parallel(bags, m, work / "par", local_cluster)
+        reps = 3
+        par = _parallel(bags, m, work / "run", local_cluster, reps=reps)
         load1 = os.getloadavg()[0]
         load = f"load {load0:.1f}-{load1:.1f}"
-        sp = t_serial / par["t"]
-        rows.append({"figure": f"speed-up, 2 Dask workers vs serial ({tag}; {load})",
+        serial = par["serial"]
+        t_serial, t_par = float(np.median(par["t_serial"])), float(np.median(par["t"]))
+        per_rep = [a / b for a, b in zip(par["t_serial"], par["t"], strict=True)]
+        sp = t_serial / t_par
+        rows.append({"figure": f"speed-up, 2 Dask workers vs serial ({tag}; median of {reps} alternated "
+                               f"pairs, per pair {min(per_rep):.2f}-{max(per_rep):.2f}x; {load})",
                      "goal": f">= {GOAL}x", "value": sp, "unit": "x", "baseline": t_serial, "ratio": sp,
-                     "pass": sp >= GOAL, "load": [load0, load1], "t_parallel_s": par["t"]})
-        sp2 = t_serial / (par["t"] + par["t_start"])
+                     "pass": sp >= GOAL, "load": [load0, load1], "t_parallel_s": t_par,
+                     "t_serial_runs_s": par["t_serial"], "t_parallel_runs_s": par["t"]})
+        sp2 = t_serial / (t_par + par["t_start"])
         rows.append({"figure": f"speed-up including LocalCluster start-up ({par['t_start']:.1f} s)", "goal": "info",
                      "value": sp2, "unit": "x", "baseline": t_serial, "ratio": sp2, "pass": None})
-        proj = cpu_serial / max(par["worker_cpu"])
-        rows.append({"figure": "projected idle speed-up: serial CPU / busiest worker CPU", "goal": "info",
-                     "value": proj, "unit": "x", "baseline": cpu_serial, "ratio": sum(par["worker_cpu"]) / cpu_serial,
-                     "pass": None, "worker_cpu_s": par["worker_cpu"]})
+        cpu_serial = float(np.median(par["cpu_serial"]))
+        wcpu = [float(np.median([w[i] for w in par["worker_cpu"]])) for i in range(2)]
+        proj = cpu_serial / max(wcpu)
+        rows.append({"figure": "projected idle speed-up: serial CPU / busiest worker CPU (medians)", "goal": "info",
+                     "value": proj, "unit": "x", "baseline": cpu_serial, "ratio": sum(wcpu) / cpu_serial,
+                     "pass": None, "worker_cpu_s": wcpu})
         cap = parallel_capacity(bags[:3])
         rows.append({"figure": "machine's parallel capacity for this work: 2 plain processes at once vs one alone "
                                "(no Dask; 2.0 = two free cores)", "goal": "info", "value": cap["capacity"],
@@ -216,13 +239,12 @@ def run(quick: bool, ab: bool = False) -> list[dict]:
         rows.append({"figure": "parallel results identical to serial", "goal": "identical", "value": float(same),
                      "unit": "bool", "baseline": None, "ratio": None, "pass": same})
         if ab:
-            shutil.rmtree(work / "par", ignore_errors=True)
-            old = _parallel(bags, m, work / "par_plain", _plain_cluster, plain_order=True)
+            old = _parallel(bags, m, work / "run_plain", _plain_cluster, plain_order=True)
             load2 = os.getloadavg()[0]
             rows.append({"figure": f"A/B: previous setup (plain LocalCluster, input order; load {load2:.1f})",
-                         "goal": "info", "value": t_serial / old["t"], "unit": "x", "baseline": t_serial,
-                         "ratio": cpu_serial / max(old["worker_cpu"]), "pass": None,
-                         "worker_cpu_s": old["worker_cpu"], "t_parallel_s": old["t"]})
+                         "goal": "info", "value": old["t_serial"][0] / old["t"][0], "unit": "x",
+                         "baseline": old["t_serial"][0], "ratio": old["cpu_serial"][0] / max(old["worker_cpu"][0]),
+                         "pass": None, "worker_cpu_s": old["worker_cpu"][0], "t_parallel_s": old["t"][0]})
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return rows

@@ -79,16 +79,22 @@ def run_bags(bags: Sequence[Path], mapping: Mapping, out: Path | None, workers: 
     else:
         client = Client(scheduler)
     try:
-        order = submit_order(bags)
-        futs = [client.submit(_task, str(bags[i]), mapping, dsts[i], figures, pure=False, priority=len(bags) - rank,
-                              key=f"bag-{i}-{Path(bags[i]).name}") for rank, i in enumerate(order)]
-        index = {f.key: i for i, f in zip(order, futs, strict=True)}
-        results: list[BagResult | None] = [None] * len(futs)
-        for fut in as_completed(futs):
-            r = fut.result()
-            results[index[fut.key]] = r
-            if on_done:
-                on_done(r)
+        # this client is the current one while it works, also inside a caller's `with Client(...)`:
+        # as_completed tracks futures on default_client().loop, and futures tracked on another client's
+        # loop are seen only when that loop next wakes (its 5 s heartbeat): bench_fleet's 8 bags took
+        # 5.0 s instead of 2.4 s when its warm-up client was current
+        with client.as_current():
+            order = submit_order(bags)
+            futs = [client.submit(_task, str(bags[i]), mapping, dsts[i], figures, pure=False,
+                                  priority=len(bags) - rank, key=f"bag-{i}-{Path(bags[i]).name}")
+                    for rank, i in enumerate(order)]
+            index = {f.key: i for i, f in zip(order, futs, strict=True)}
+            results: list[BagResult | None] = [None] * len(futs)
+            for fut in as_completed(futs, loop=client.loop):
+                r = fut.result()
+                results[index[fut.key]] = r
+                if on_done:
+                    on_done(r)
         return [r for r in results if r is not None]
     finally:
         client.close()
