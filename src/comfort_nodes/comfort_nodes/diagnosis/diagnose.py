@@ -359,7 +359,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
     sig = speed_signature([(meas, base), *[(c.rec, c.base) for c in check_runs]], backend.wheel_radius_m)
     return Diagnosis(meas, base, al, x0, bands, sections, events, before, results, combo, sig, check_runs,
                      getattr(backend, "name", "backend"), getattr(backend, "n_sims", 0) - n0, backend.wheel_radius_m,
-                     runner_up, pair, rule, family_alternative(results) if combo is None else None,
+                     runner_up, pair, rule, family_alternative(results, family) if combo is None else None,
                      {"stage1": family, "stage2": family2, "track_stage1": track1, "track_stage2": track2})
 
 
@@ -503,15 +503,26 @@ def _track_family_stage2(ctx2: Context, stage2: list[tuple], fam_red: float | No
 ALTERNATIVE_SHARE = 0.6  # the other family member explains >= 60 % of what the best one does, alone
 
 
-def family_alternative(results: list[CandidateResult]) -> str | None:
-    """The other member of the rigid-body family when the best is one of them and the other, fitted
-    alone, explains most of the same gap (a mass M and a suspension k = c = 1/M are one gap): it is
-    the most likely other explanation, ranked second when no second effect is named."""
+def family_alternative(results: list[CandidateResult], family: dict | None = None) -> str | None:
+    """The other member of the rigid-body family when the best is one of them: the most likely other
+    explanation of the same gap (a mass M and a suspension k = c = 1/M are one gap), ranked second when
+    no second effect is named.
+
+    - Best suspension: payload exactly when the suspension fit is *payload-like* (``family["equivalent"]``
+      of :func:`rigid_family` >= 0.5: k and c scaled alike), since that fit is itself the payload
+      explanation of the rigid band (M_eq = 1/sqrt(k·c)); a fit with k and c scaled unequally is no
+      payload's, however much the payload's own 1-D fit takes from the same gap. (That 1-D fit is not
+      the judge either way: it also moves the bending mode, whose frequency the model knows only to
+      ±15 %; the same uncertainty is why the bending vote orders the two but does not exclude one.)
+    - Best payload: suspension when, fitted alone, it explains most of the same gap (>= ALTERNATIVE_SHARE
+      of the payload's reduction; with two parameters it can always reproduce a mass change)."""
     if not results or results[0].key not in FAMILY:
         return None
     other = next((r for r in results if r.key in FAMILY and r.key != results[0].key), None)
     if other is None or not other.params or results[0].fit_reduction <= 0:
         return None
+    if results[0].key == "suspension":
+        return other.key if (family or {}).get("equivalent", 0.0) >= 0.5 else None
     return other.key if other.fit_reduction >= ALTERNATIVE_SHARE * results[0].fit_reduction else None
 
 
