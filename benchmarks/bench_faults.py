@@ -2,10 +2,12 @@
 
 Steps (each a set of real processes: a publisher, monitor_node, recorder_node, a listener):
 
-1. recorder SIGKILL at N random moments (50; ``--quick`` 3): every bag recovered with
+1. recorder SIGKILL at N random moments (50; ``--quick`` 3), 0.05-4 s after the recorder logged its
+   first message on every IMU topic: every bag recovered with
    ``comfort_nodes.io.recover.recover_bag``, re-read by the ``mcap`` reader and by rosbags;
    data lost = kill wall time - receive time of the last recovered message (goal <= 1 s),
-   and no hole inside the recovered IMU stamps.
+   and no hole inside the recovered IMU stamps. Also reported: the time from subscribing to that
+   first message (DDS matching of the restarted recorder's readers).
 2. monitor SIGKILL and restart: the new monitor resumes, no window of it starts before the
    first sample it received (never a value across the gap), and whether the gap is flagged.
 3. publisher stopped (SIGSTOP-like pause inside the publisher): STALE on /diagnostics, latency
@@ -77,11 +79,17 @@ def recorder_kills(work: Path, n: int, seed: int = 12299, domain: int | None = N
             rec = s.node(f"recorder_{k:02d}", "recorder_node", {"output_dir": str(work / "bags"),
                                                                 "bag_name": bag.name})
             recording = fk.wait_until(lambda rec=rec: rec.log_text().count("recording /imu/") >= 3, 30, 0.05)
+            t_sub = time.time_ns()
+            # the kill moment counts from the first message on every IMU topic: before it the recorder holds
+            # nothing a crash could lose (DDS matching of a new reader took 0.7-2.9 s here when participants
+            # of killed recorders were still known to the publisher; reported as first_message_s)
+            receiving = fk.wait_until(lambda rec=rec: rec.log_text().count("first message on /imu/") >= 3, 30, 0.01)
             started = time.time_ns()
             time.sleep(delay)
             kill_ns = time.time_ns()
             rec.kill()
-            row: dict[str, Any] = {"run": k, "kill_after_s": round(delay, 2), "subscribed": recording}
+            row: dict[str, Any] = {"run": k, "kill_after_s": round(delay, 2), "subscribed": recording,
+                                   "receiving": receiving, "first_message_s": round((started - t_sub) / 1e9, 3)}
             try:
                 rep = recover_bag(bag)
                 row.update(recovered=True, messages=rep.messages,
@@ -103,17 +111,21 @@ def recorder_kills(work: Path, n: int, seed: int = 12299, domain: int | None = N
                     row["rosbags_count"] = sum(1 for _ in r.messages())
             except Exception as exc:  # noqa: BLE001 - reported per run
                 row["rosbags_count"] = f"error: {exc}"[:60]
-            row["ok"] = bool(row["recovered"] and row["lost_s"] <= 1.0 and holes == 0
+            row["ok"] = bool(row["recovered"] and receiving and row["lost_s"] <= 1.0 and holes == 0
                              and row["rosbags_count"] == sum(len(v) for v in msgs.values()))
             runs.append(row)
-            print(f"  kill {k + 1}/{n}: after {delay:.2f} s, {row['messages']} messages, lost {row['lost_s']} s, "
-                  f"holes {holes}, {'ok' if row['ok'] else 'FAILED'}", flush=True)
+            print(f"  kill {k + 1}/{n}: first message {row['first_message_s']:.2f} s after subscribing, killed "
+                  f"{delay:.2f} s later, {row['messages']} messages, lost {row['lost_s']} s, holes {holes}, "
+                  f"{'ok' if row['ok'] else 'FAILED'}", flush=True)
         src.stop()
     ok = sum(r["ok"] for r in runs)
     worst = max(r["lost_s"] for r in runs)
+    waits = sorted(r["first_message_s"] for r in runs)
     rows = [
         _row("recorder SIGKILL: bags recovered and complete", f"{n}/{n}", ok, "bags", n, ok / n, ok == n),
         _row("recorder SIGKILL: data lost (worst run)", "<= 1 s", worst, "s", 1.0, worst / 1.0, worst <= 1.0),
+        _row(f"restarted recorder: subscription to first message on every IMU topic, worst (median "
+             f"{waits[len(waits) // 2]:.2f} s; DDS matching)", "info", waits[-1], "s", None, None, None),
     ]
     return rows, runs
 

@@ -29,6 +29,7 @@ def test_recorder_sigkill_bag_recovered(tmp_path: Path, ros_env: dict[str, str])
     _, runs = bf.recorder_kills(tmp_path, 1, seed=7, domain=_domain(ros_env))
     r = runs[0]
     assert r["subscribed"], "the recorder never subscribed to the IMU topics"
+    assert r["receiving"], "the recorder logged no first message on every IMU topic"
     assert r["recovered"] and r["messages"] > 0, r
     assert r["lost_s"] <= 1.0, r
     assert r["holes"] == 0, r

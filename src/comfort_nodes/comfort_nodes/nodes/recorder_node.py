@@ -121,6 +121,9 @@ class Recorder:
         self.writer = open_writer(self.bag_dir, p)
         self.subs: dict[str, Any] = {}
         self.counts: dict[str, int] = {}
+        #: monotonic time each topic was subscribed, until its first message is logged (DDS matching can
+        #: take seconds, e.g. while participants of killed processes are still in the publisher's database)
+        self.subscribed_at: dict[str, float] = {}
         self.excludes = [re.compile(f"^{x}$") for x in p["exclude_topics"]]
         self.closed = False
         #: the writer's error that stopped the recording (disk full, I/O error), reported once
@@ -165,6 +168,7 @@ class Recorder:
 
             self.writer.add_topic(topic, msgtype, qos_profiles_yaml(offered))
             self.counts[topic] = 0
+            self.subscribed_at[topic] = time.monotonic()
             holder: dict[str, Any] = {}
 
             def callback(raw: bytes, info: dict[str, Any], topic: str = topic, cls: Any = cls,
@@ -182,7 +186,11 @@ class Recorder:
         from comfort_nodes.io.mcap_writer import BagWriteError
 
         try:
+            first = self.counts[topic] == 0
             self._write(topic, raw, info)
+            if first:
+                waited = time.monotonic() - self.subscribed_at.pop(topic, time.monotonic())
+                self.log.info(f"first message on {topic} {waited:.3f} s after subscribing")
             n = 1
             with sub.handle:  # drain everything already queued for this topic
                 while True:
