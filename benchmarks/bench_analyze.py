@@ -13,7 +13,7 @@ Figures (all in this process, same bag):
   >= 10x faster;
 - baseline 2: only reading the file and decompressing its chunks (zstandard, no parsing); goal:
   ours within 3x of it;
-- peak memory: ru_maxrss (os.wait4) of ``comfort-analyze BAG -o OUT`` (scan and every output) on two real
+- peak memory: the VmHWM (own peak resident set, see bench_bigbag.analyze_child) of ``comfort-analyze BAG -o OUT`` (scan and every output) on two real
   recorder-layout bags written by bench_bigbag (0.05 and 0.2 GB with --quick, 0.2 and 1 GB full, cached),
   extrapolated to 10 GB along the measured slope; plus the figure bench_bigbag measured on a real 10 GB
   bag (benchmarks/results/bigbag_10gb.json), the one that counts; goal < 500 MB;
@@ -164,7 +164,7 @@ def memory_rows(quick: bool, work: Path) -> list[dict]:
     (g0, h0, m0), (g1, h1, m1) = pts
     slope = (m1 - m0) / (g1 - g0)  # MB per GB of bag
     mem_10 = m1 + slope * (TEN_GB / 1e9 - g1)
-    rows = [_row(f"peak RSS of comfort-analyze (wait4), {g0:.2f} / {g1:.2f} GB bags ({h0:.1f} / {h1:.1f} h)", "info",
+    rows = [_row(f"peak RSS of comfort-analyze (child VmHWM), {g0:.2f} / {g1:.2f} GB bags ({h0:.1f} / {h1:.1f} h)", "info",
                  m1, "MB", m0, None, True)]
     measured = json.loads(BIGBAG_RESULT.read_text()) if BIGBAG_RESULT.exists() else None
     # small bags peak in the fixed output phase (figures), so their slope underestimates a 10 GB bag
@@ -226,7 +226,7 @@ def run(quick: bool) -> list[dict]:
             rd = min(rd, time.process_time() - t)
         rows.append(_row("analysis / read+decompress-only (CPU)", f"<= {GOAL_VS_READ:.0f}x", ours_cpu / rd, "x", rd,
                          ours_cpu / rd, ours_cpu / rd <= GOAL_VS_READ))
-        # memory: peak RSS (the kernel's ru_maxrss of the CLI child via wait4: scan + every output) on two
+        # memory: peak RSS (the CLI child's own VmHWM: scan + every output) on two
         # real recorder-layout bags of different size (bench_bigbag's writer), the slope between them per
         # GB, extrapolated to 10 GB; and the figure measured on a real 10 GB bag by bench_bigbag, if any
         rows += memory_rows(quick, work)

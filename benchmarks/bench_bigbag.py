@@ -16,7 +16,8 @@ per message); chunk CRCs are 0 ("not computed", MCAP spec), zstd level 1. Everyt
 project writer's.
 
 The CLI is then run as a child process (``comfort-analyze BAG -o OUT -q``: all outputs, tables,
-figures and report.html); its peak RSS is the kernel's ``ru_maxrss`` of that child (``os.wait4``),
+figures and report.html) in an interpreter that reports its own ``VmHWM`` at exit (not the kernel's
+``ru_maxrss``, which keeps the forking parent's high-water mark across exec),
 and a psutil sampler (every 0.2 s) records the RSS over time, from which the growth per hour of
 log is fitted over 10-60 % of the run (the scan; the output phase is at the end). The bag is in the page cache after writing, so
 the time is CPU-bound, not disk-bound. The outputs are deleted afterwards; the bag is kept in a cache
@@ -32,7 +33,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import shutil
 import struct
 import subprocess
@@ -206,17 +206,30 @@ def write_big_bag(path: Path, target_bytes: int = 0, level: int = 1, log_s: floa
             "write_cpu_s": time.process_time() - t_cpu, "write_wall_s": time.perf_counter() - t_wall}
 
 
-def _cli() -> list[str]:
-    exe = Path(sys.executable).with_name("comfort-analyze")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "comfort_nodes.cli.analyze"]
+# The CLI in a fresh interpreter that reports its own VmHWM (peak resident set of this process image) at
+# exit. The kernel's ru_maxrss (wait4) is no measure here: it keeps the high-water mark across exec, so a child
+# forked from a big parent reports at least the parent's RSS (bench_analyze's process holds ~1.6 GB after its
+# one-hour rows, and the 0.05 GB bag's "peak" read 1662 MB though the CLI alone peaks at 259 MB).
+_HWM_CHILD = """
+import atexit, sys
+def _hwm():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM"):
+            sys.stderr.write("@@VmHWM " + line.split()[1] + "\\n")
+            sys.stderr.flush()
+atexit.register(_hwm)
+from comfort_nodes.cli.analyze import main
+sys.exit(main(sys.argv[1:]))
+"""
 
 
 def analyze_child(bag: Path, out: Path, extra: tuple[str, ...] = ()) -> dict[str, Any]:
-    """Run the CLI on ``bag``; peak RSS from the child's own rusage, RSS timeline from psutil."""
+    """Run the CLI on ``bag``: peak RSS = the child's VmHWM (see _HWM_CHILD), CPU from its rusage, RSS
+    timeline from psutil."""
     import psutil
 
     t_wall = time.perf_counter()
-    proc = subprocess.Popen([*_cli(), str(bag), "-o", str(out), "-q", *extra],
+    proc = subprocess.Popen([sys.executable, "-c", _HWM_CHILD, str(bag), "-o", str(out), "-q", *extra],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     samples: list[tuple[float, float]] = []
     stop = threading.Event()
@@ -238,9 +251,12 @@ def analyze_child(bag: Path, out: Path, extra: tuple[str, ...] = ()) -> dict[str
     th.join()
     proc.returncode = os.waitstatus_to_exitcode(status)  # reaped by wait4; tell Popen
     err = proc.stderr.read().decode(errors="replace") if proc.stderr else ""
-    peak_kb = ru.ru_maxrss  # Linux: kilobytes
-    return {"rc": proc.returncode, "wall_s": wall, "cpu_s": ru.ru_utime + ru.ru_stime, "peak_mb": peak_kb * 1024 / 1e6,
-            "samples": samples, "stderr": err[-2000:]}
+    hwm = [ln.split()[1] for ln in err.splitlines() if ln.startswith("@@VmHWM ")]
+    if not hwm:
+        raise RuntimeError(f"comfort-analyze on {bag} reported no VmHWM (exit {proc.returncode}): {err[-2000:]}")
+    err = "\n".join(ln for ln in err.splitlines() if not ln.startswith("@@VmHWM "))
+    return {"rc": proc.returncode, "wall_s": wall, "cpu_s": ru.ru_utime + ru.ru_stime,
+            "peak_mb": int(hwm[-1]) * 1024 / 1e6, "samples": samples, "stderr": err[-2000:]}
 
 
 def growth_mb_per_h(samples: list[tuple[float, float]], log_h: float) -> float:
@@ -352,7 +368,6 @@ def main() -> None:
         v = r["value"]
         print(f"{r['figure']}: {v:.4g} {r['unit']} (goal {r['goal']})  "
               f"{'PASS' if r['pass'] else ('FAIL' if r['pass'] is False else '')}")
-    print(f"children max RSS (ru_maxrss): {resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1e3:.0f} MB")
 
 
 if __name__ == "__main__":

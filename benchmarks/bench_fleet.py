@@ -45,8 +45,8 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_bigbag import write_big_bag  # noqa: E402
 import numpy as np  # noqa: E402
+from bench_bigbag import write_big_bag  # noqa: E402
 
 from comfort_nodes.analysis.fleet import local_cluster, run_bags  # noqa: E402
 from comfort_nodes.analysis.mapping import Mapping  # noqa: E402
@@ -118,7 +118,7 @@ def _parallel(bags: list[Path], m: Mapping, out: Path, make: Any, plain_order: b
                              key=f"warm-{w}") for w in info]
             c.gather(warm)
             del warm
-            for r in range(reps):
+            for _ in range(reps):
                 shutil.rmtree(out, ignore_errors=True)
                 c0, t = _cpu(), time.perf_counter()
                 serial = run_bags(bags, m, out / "serial", workers=1, figures=False)
