@@ -450,7 +450,8 @@ def _apply_track_family(ctx: Context, by_key: dict[str, CandidateResult], floor_
         return {}
     if tolerance_factor(t.key, t.params, param_tolerance) < 0.5:
         return {}
-    fam = track_family(ctx, {t.key: t.sim, **{r.key: r.sim for r in rivals}}, floor_density, mode_hz)
+    sims = {r.key: r.sim for r in rivals if r.sim is not None}  # all of them (filtered above); for the type
+    fam = track_family(ctx, {t.key: t.sim, **sims}, floor_density, mode_hz)
     if fam["w_track"] <= 0.5:
         return fam
     top = max([t.score, *[r.score for r in rivals]])
