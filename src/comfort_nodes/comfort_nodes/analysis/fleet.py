@@ -90,7 +90,7 @@ def run_bags(bags: Sequence[Path], mapping: Mapping, out: Path | None, workers: 
                     for rank, i in enumerate(order)]
             index = {f.key: i for i, f in zip(order, futs, strict=True)}
             results: list[BagResult | None] = [None] * len(futs)
-            for fut in as_completed(futs, loop=client.loop):
+            for fut in as_completed(futs):
                 r = fut.result()
                 results[index[fut.key]] = r
                 if on_done:

@@ -186,11 +186,10 @@ class Recorder:
         from comfort_nodes.io.mcap_writer import BagWriteError
 
         try:
-            first = self.counts[topic] == 0
             self._write(topic, raw, info)
-            if first:
-                waited = time.monotonic() - self.subscribed_at.pop(topic, time.monotonic())
-                self.log.info(f"first message on {topic} {waited:.3f} s after subscribing")
+            since = self.subscribed_at.pop(topic, None)  # present until the topic's first message
+            if since is not None:
+                self.log.info(f"first message on {topic} {time.monotonic() - since:.3f} s after subscribing")
             n = 1
             with sub.handle:  # drain everything already queued for this topic
                 while True:
