@@ -173,3 +173,36 @@ def test_find_bags_expands_folders(tmp_path: Path) -> None:
     bare.write_bytes((a / "a_0.mcap").read_bytes())
     assert find_bags([tmp_path / "fleet"]) == [bare, a, killed]
     assert find_bags([killed]) == [killed] and find_bags([bare]) == [bare]
+
+
+def _raw_mcap(path: Path, topics: dict[str, list[bytes]], chunk_size: int = 4096) -> Path:
+    """A bare MCAP file (mcap's own writer) with the given serialized Imu messages, 5 ms apart."""
+    from mcap.writer import Writer
+
+    with path.open("wb") as f:
+        w = Writer(f, chunk_size=chunk_size)
+        w.start()
+        sid = w.register_schema("sensor_msgs/msg/Imu", "ros2msg", b"")
+        for topic, datas in topics.items():
+            cid = w.register_channel(topic, "cdr", sid)
+            for i, d in enumerate(datas):
+                w.add_message(cid, log_time=i * 5_000_000, data=d, publish_time=i * 5_000_000)
+        w.finish()
+    return path
+
+
+def test_scanned_imu_equals_rosbags_any_byte_order_and_frame(tmp_path: Path) -> None:
+    """The record scan's IMU decode (little-endian messages, record_kernels.scan_records) and its
+    fallback (a big-endian message in the batch) both give rosbags' stamps, accelerations and frame ids."""
+    rng = np.random.default_rng(11)
+    mixed = _random_imu(rng, 300)  # both byte orders, frame_id lengths 0-22
+    le = [d for d in _random_imu(rng, 600) if d[1] == 1][:300]  # little-endian only, lengths 0-22
+    bag = _raw_mcap(tmp_path / "x.mcap", {"/imu/mixed": mixed, "/imu/le": le})
+    src = open_bag(bag)
+    for topic, datas in (("/imu/mixed", mixed), ("/imu/le", le)):
+        arr = src.imu_arrays(topic)
+        ref = decode_imu_rosbags(datas)
+        np.testing.assert_array_equal(arr.t_ns, ref.t_ns, err_msg=topic)
+        np.testing.assert_array_equal(arr.linear_acceleration, ref.linear_acceleration, err_msg=topic)
+        assert set(arr.frame_ids) <= {TS.deserialize_cdr(d, "sensor_msgs/msg/Imu").header.frame_id for d in datas}
+    assert not src.issues

@@ -43,10 +43,16 @@ from comfort_nodes.io.imu_cdr import (
     ODOMETRY_MSGTYPE,
     ImuArrays,
     OdometryArrays,
-    byte_view,
     decode_imu_buffer,
     decode_odometry_buffer,
-    gather_rows,
+)
+from comfort_nodes.io.record_kernels import (
+    MSG_HEAD,
+    MSG_MIN_LEN,
+    WALK_HEADER_CUT,
+    WALK_OK,
+    group_by_channel,
+    scan_records,
 )
 
 try:  # ISA-L's CRC-32 (same polynomial and result as zlib.crc32, ~8x faster on 4 MB chunks)
@@ -153,9 +159,31 @@ class _Chunk:
     buf: npt.NDArray[np.uint8]
     records: dict[int, tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]]
     # channel id -> (log_time_ns, publish_time_ns, data_offset, data_length)
-    heads: dict[int, npt.NDArray[np.void]] = field(default_factory=dict)
-    # channel id -> the first 16 data bytes of each message (V16, same order as records), when the
-    # parser read them together with the record headers (see imu_cdr.decode_imu_buffer(heads=...))
+    imu: dict[int, tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.int64]]] = field(default_factory=dict)
+    # channel id -> (stamp_ns, linear_acceleration, frame_id length) of every message (same order as
+    # records), when the record scan decoded all of them (record_kernels.scan_records)
+
+
+class _Rows:
+    """Message-record rows of a group of chunks being scanned (record_kernels.scan_records layout:
+    columns offset, length, channel id, log_time, publish_time, stamp_ns, frame_id length, decoded)."""
+
+    def __init__(self, nbytes: int) -> None:
+        self.rows = np.empty((8, nbytes // (MSG_HEAD) + 1), np.int64)
+        self.acc = np.empty((self.rows.shape[1], 3))
+        self.others = np.empty((0, 3), np.int64)  # per chunk: schema/channel records (rare), sized by reserve
+        self.n = 0
+
+    def reserve(self, nbytes: int) -> None:
+        """Room for the records of ``nbytes`` more bytes."""
+        need = self.n + nbytes // MSG_HEAD + 1
+        if need > self.rows.shape[1]:
+            cap = max(need, 2 * self.rows.shape[1])
+            rows, acc = np.empty((8, cap), np.int64), np.empty((cap, 3))
+            rows[:, : self.n], acc[: self.n] = self.rows[:, : self.n], self.acc[: self.n]
+            self.rows, self.acc = rows, acc
+        if nbytes // 9 + 1 > self.others.shape[0]:
+            self.others = np.empty((nbytes // 9 + 1, 3), np.int64)
 
 
 def _str(b: bytes | memoryview, p: int) -> tuple[str, int]:
@@ -193,6 +221,8 @@ class _McapFile:
         self._group_bytes = 0
         self._gbuf: npt.NDArray[np.uint8] | None = None  # the current group's decompressed bytes (a new one per group)
         self._zstd: Any = None  # zstandard.ZstdDecompressor, created on the first zstd chunk
+        self._rows: _Rows | None = None  # the current group's message records, scanned chunk by chunk
+        self._imu_cdr = np.zeros(65536, np.uint8)  # channel id -> 1 for sensor_msgs/Imu in CDR (decoded by the scan)
         self._read_summary()
 
     # -- summary (optional: a killed recorder leaves none) -------------------------------------
@@ -262,6 +292,7 @@ class _McapFile:
         if not msgtype and topic in self.hints:
             msgtype = self.hints[topic].msgtype
         self.channels[cid] = _Channel(cid, topic, msgtype, enc, meta.get("offered_qos_profiles", ""))
+        self._imu_cdr[cid] = msgtype == IMU_MSGTYPE and enc == "cdr"
         if not msgtype:
             self.issues.append(ReadIssue(self.name, "missing schema",
                                          f"channel {cid} has schema id {sid}, which is not in the file; its messages are skipped",
@@ -375,9 +406,9 @@ class _McapFile:
         return issue
 
     def _loose(self, recs: list[tuple[int, bytes]]) -> Iterator[_Chunk | ReadBreak]:
-        buf = b"".join(r for _, r in recs)
+        buf = np.frombuffer(b"".join(r for _, r in recs), np.uint8)
         yield from self._flush_group()
-        yield from self._parse_chunk(np.frombuffer(buf, np.uint8), recs[0][0], [])
+        yield from self._parse_chunk(buf, recs[0][0])
 
     def _finish_chunk(self, pos: int, body: bytes, indexes: dict[int, bytes]) -> Iterator[_Chunk | ReadBreak]:
         try:
@@ -469,20 +500,47 @@ class _McapFile:
         return slot
 
     def _add_to_group(self, indexes: dict[int, bytes], pos: int, start: int, end: int, n: int) -> Iterator[_Chunk | ReadBreak]:
-        self._group.append((self._group_bytes, indexes, pos, start, end))
+        assert self._gbuf is not None
+        if self._rows is None:
+            self._rows = _Rows(max(GROUP_BYTES, self._gbuf.shape[0]))
+        lo = self._group_bytes
+        self._group.append((lo, indexes, pos, start, end))
         self._group_bytes += n
+        # scanned now, while the chunk just decompressed is in the cache
+        yield from self._scan(self._gbuf, lo, lo + n, self._rows, pos, start, end)
         if self._group_bytes >= GROUP_BYTES:
             yield from self._flush_group()
 
+    def _scan(self, buf: npt.NDArray[np.uint8], lo: int, hi: int, rows: _Rows, pos: int, start: int | None,
+              end: int | None, quiet_tail: bool = False) -> Iterator[ReadBreak]:
+        """Add the message records of the chunk ``buf[lo:hi]`` to ``rows``; read its schema and channel
+        records; a record that is cut short or overruns the chunk ends the walk with an issue."""
+        rows.reserve(hi - lo)
+        rows.n, k, status, stop = scan_records(buf, lo, hi, self._imu_cdr, rows.rows, rows.acc, rows.n, rows.others, 0)
+        raw = buf.data
+        for op, off, ln in rows.others[:k].tolist():
+            if op not in (_OP_SCHEMA, _OP_CHANNEL):
+                continue
+            try:
+                (self._schema if op == _OP_SCHEMA else self._channel)(raw[off + 9 : off + 9 + ln])
+            except (struct.error, UnicodeDecodeError):
+                yield ReadBreak(self._issue("corrupt chunk", f"unreadable record (opcode 0x{op:02x}) in chunk", pos,
+                                            start_ns=start, end_ns=end))
+        if status != WALK_OK and not quiet_tail:
+            msg = ("record header cut short inside chunk" if status == WALK_HEADER_CUT else
+                   f"record (opcode 0x{int(buf[stop]):02x}) overruns the chunk; rest of chunk skipped")
+            yield ReadBreak(self._issue("corrupt chunk", msg, pos, start_ns=start, end_ns=end))
+
     def _flush_group(self) -> Iterator[_Chunk | ReadBreak]:
-        """Parse the decompressed chunks gathered so far as one buffer (fewer, larger numpy calls)."""
-        if not self._group or self._gbuf is None:
+        """The chunks gathered so far as one buffer and one set of message columns (fewer, larger
+        numpy calls downstream)."""
+        if not self._group or self._gbuf is None or self._rows is None:
             return
         group, self._group = self._group, []
         buf, self._gbuf = self._gbuf[: self._group_bytes], None  # parsed chunks keep views: never reused
+        rows, self._rows = self._rows, None
         self._group_bytes = 0
-        parts = [(base, idx) for base, idx, *_ in group]
-        yield from self._parse_chunk(buf, group[0][2], parts, min(g[3] for g in group), max(g[4] for g in group))
+        yield from self._columns(buf, rows, group[0][2])
 
     def _salvage(self, pos: int, body: bytes) -> Iterator[_Chunk | ReadBreak]:
         """Complete records of a cut-off chunk (the file ends, or the next chunk starts, inside it)."""
@@ -516,154 +574,43 @@ class _McapFile:
             return
         raw = raw[:usize]
         if len(raw) >= 9:
-            yield from self._parse_chunk(np.frombuffer(raw, np.uint8), pos, [], start, end, quiet_tail=True)
+            yield from self._parse_chunk(np.frombuffer(raw, np.uint8), pos, start, end, quiet_tail=True)
 
-    def _parse_chunk(self, buf: npt.NDArray[np.uint8], pos: int, index_parts: list[tuple[int, dict[int, bytes]]],
-                     start: int | None = None, end: int | None = None, quiet_tail: bool = False) -> Iterator[_Chunk | ReadBreak]:
-        """Message columns of one or more concatenated chunks; ``index_parts`` = (byte offset of the chunk
-        in ``buf``, its MessageIndex bodies by channel)."""
-        n = buf.shape[0]
-        u64 = byte_view(buf, "<u8")
-        u16 = byte_view(buf, "<u2")
-        # every MessageIndex body of the group in one buffer: one numpy parse instead of one per body
-        ent_l: list[bytes] = []
-        cnt_l: list[int] = []
-        base_l: list[int] = []
-        cid_l: list[int] = []
-        for base, indexes in index_parts:
-            for cid, body in indexes.items():
-                (nb,) = struct.unpack_from("<I", body, 2) if len(body) >= 6 else (0,)
-                if 6 + nb > len(body):
-                    continue  # damaged index: the gap walk below finds those messages
-                k = nb // 16
-                ent_l.append(body[6 : 6 + 16 * k])
-                cnt_l.append(k)
-                base_l.append(base)
-                cid_l.append(cid)
-        if ent_l:
-            n_ent = np.array(cnt_l, np.int64)
-            ent = np.frombuffer(b"".join(ent_l), dtype="<u8").reshape(-1, 2)
-            offs = ent[:, 1].astype(np.int64) + np.repeat(np.array(base_l, np.int64), n_ent)
-            icid = np.repeat(np.array(cid_l, np.int64), n_ent)
-        else:
-            offs = np.empty(0, np.int64)
-            icid = np.empty(0, np.int64)
-        if offs.size > 1 and not bool(np.all(offs[1:] > offs[:-1])):
-            o = np.argsort(offs, kind="stable")
-            offs, icid = offs[o], icid[o]
-        valid_idx = False
-        hrows = None  # record header (31 bytes) + first 16 data bytes of every indexed message, one gather
-        if offs.size and offs[0] >= 0 and offs[-1] + 31 <= n:
-            if offs[-1] + _HEAD_ROW <= n:
-                hrows = gather_rows(buf, offs, _HEAD_ROW)
-                lens = _col(hrows, 1, "<u8").astype(np.int64)
-                ops, rcid = _col(hrows, 0, "u1"), _col(hrows, 9, "<u2")
-            else:
-                lens = u64[offs + 1].astype(np.int64)
-                ops, rcid = buf[offs], u16[offs + 9]
-            ends = offs + 9 + lens
-            valid_idx = bool(np.all(ops == _OP_MESSAGE) and np.all(lens >= 22) and np.all(ends <= n)
-                             and np.all(ends[:-1] <= offs[1:]) and np.array_equal(rcid, icid))
-        if not valid_idx:
-            offs = np.empty(0, np.int64)
-            ends = np.empty(0, np.int64)
-        # walk what the indexes do not cover (schema/channel records, unindexed messages)
-        gaps_from = np.concatenate([[0], ends])
-        gaps_to = np.concatenate([offs, [n]])
-        gap = np.flatnonzero(gaps_to > gaps_from)
-        extra: list[int] = []
-        raw = buf.data
-        for a, b in zip(gaps_from[gap].tolist(), gaps_to[gap].tolist(), strict=True):
-            p = a
-            while p < b:
-                if p + 9 > b:
-                    if not quiet_tail:
-                        yield ReadBreak(self._issue("corrupt chunk", "record header cut short inside chunk", pos,
-                                                    start_ns=start, end_ns=end))
-                    break
-                op = int(buf[p])
-                (ln,) = struct.unpack_from("<Q", raw, p + 1)
-                if p + 9 + ln > b:
-                    if quiet_tail:
-                        break
-                    yield ReadBreak(self._issue("corrupt chunk", f"record (opcode 0x{op:02x}) overruns the chunk; rest of chunk skipped",
-                                                pos, start_ns=start, end_ns=end))
-                    break
-                rec = memoryview(raw)[p + 9 : p + 9 + ln]
-                try:
-                    if op == _OP_SCHEMA:
-                        self._schema(rec)
-                    elif op == _OP_CHANNEL:
-                        self._channel(rec)
-                    elif op == _OP_MESSAGE and ln >= 22:
-                        extra.append(p)
-                except (struct.error, UnicodeDecodeError):
-                    yield ReadBreak(self._issue("corrupt chunk", f"unreadable record (opcode 0x{op:02x}) in chunk", pos,
-                                                start_ns=start, end_ns=end))
-                p += 9 + ln
-        if extra:
-            offs = np.sort(np.concatenate([offs, np.array(extra, np.int64)]))
-        if not offs.size:
+    def _parse_chunk(self, buf: npt.NDArray[np.uint8], pos: int, start: int | None = None, end: int | None = None,
+                     quiet_tail: bool = False) -> Iterator[_Chunk | ReadBreak]:
+        """Message columns of one buffer of records (loose top-level messages, a salvaged chunk)."""
+        rows = _Rows(buf.shape[0])
+        yield from self._scan(buf, 0, buf.shape[0], rows, pos, start, end, quiet_tail)
+        yield from self._columns(buf, rows, pos)
+
+    def _columns(self, buf: npt.NDArray[np.uint8], rows: _Rows, pos: int) -> Iterator[_Chunk]:
+        """The scanned message records by channel: log-time order within a channel (file order where
+        log times tie), and the IMU messages the scan decoded."""
+        if not rows.n:
             return
-        heads = None
-        if extra:
-            lens = u64[offs + 1].astype(np.int64)
-            cids = u16[offs + 9].astype(np.int64)
-            logt = u64[offs + 15].astype(np.int64)
-            pubt = u64[offs + 23].astype(np.int64)
-        else:  # the validated index alone: lengths and channel ids were read (and checked) above
-            cids = icid
-            if hrows is not None:
-                logt = _col(hrows, 15, "<u8").astype(np.int64)
-                pubt = _col(hrows, 23, "<u8").astype(np.int64)
-                heads = _col(hrows, 31, "V16")
-            else:
-                logt = u64[offs + 15].astype(np.int64)
-                pubt = u64[offs + 23].astype(np.int64)
+        r_all, acc_all, groups = group_by_channel(rows.rows[:, : rows.n], rows.acc[: rows.n])
         records = {}
-        head_of: dict[int, npt.NDArray[np.void]] = {}
-        c0 = int(cids[0])
-        if bool((cids == c0).all()):
-            groups: list[tuple[int, slice]] = [(c0, slice(None))]
-            if heads is not None:
-                heads = heads.copy()  # contiguous
-        else:
-            # group by channel with one stable sort (file order kept inside a channel), then slices
-            perm = np.argsort(cids.astype(np.uint16), kind="stable")
-            cs = cids[perm]
-            offs, lens, logt, pubt = offs[perm], lens[perm], logt[perm], pubt[perm]
-            if heads is not None:
-                heads = heads[perm]
-            cut = [0, *(np.flatnonzero(cs[1:] != cs[:-1]) + 1).tolist(), int(cs.shape[0])]
-            groups = [(int(cs[a]), slice(a, b)) for a, b in zip(cut[:-1], cut[1:], strict=True)]
-        for cid, sel in groups:
-            lt = logt[sel]
-            cnt = int(lt.shape[0])
+        imu = {}
+        for cid, a, b in groups.tolist():
+            r = r_all[:, a:b]
+            lt = r[3]
+            cnt = b - a
             if cid not in self.channels:
                 if cid not in self._warned_channels:
                     self._warned_channels.add(cid)
                     self._issue("unknown channel", f"{cnt}+ messages on channel id {cid}, which has no channel record; skipped",
                                 pos, start_ns=int(lt[0]))
                 continue
-            o_sel, p_sel, l_sel = offs[sel], pubt[sel], lens[sel]
-            h_sel = heads[sel] if heads is not None else None
+            acc = acc_all[a:b]
             if cnt > 1 and not bool(np.all(lt[1:] >= lt[:-1])):
                 o = np.argsort(lt, kind="stable")
-                lt, o_sel, p_sel, l_sel = lt[o], o_sel[o], p_sel[o], l_sel[o]
-                h_sel = h_sel[o] if h_sel is not None else None
-            records[cid] = (lt, p_sel, o_sel + 31, l_sel - 22)
-            if h_sel is not None:
-                head_of[cid] = h_sel
+                r, acc = r[:, o], acc[o]
+                lt = r[3]
+            records[cid] = (lt, r[4], r[0] + MSG_HEAD, r[1] - MSG_MIN_LEN)
+            if bool(r[7].all()):
+                imu[cid] = (r[5], acc, r[6])
             self.channels[cid].count += cnt
-        yield _Chunk(buf, records, head_of)
-
-
-_HEAD_ROW = 31 + 16  # message record header (opcode, length, channel, sequence, log/publish time) + 16 data bytes
-
-
-def _col(rows: npt.NDArray[np.void], byte_offset: int, dtype: str) -> npt.NDArray[Any]:
-    """Column ``dtype`` at ``byte_offset`` of every row of a contiguous array of fixed-size rows (a view)."""
-    return np.ndarray(rows.shape, dtype=dtype, buffer=rows, offset=byte_offset, strides=rows.strides)
+        yield _Chunk(buf, records, imu)
 
 
 GROUP_BYTES = 8 << 20  # parse several small decompressed chunks at once (= MERGE_BYTES: one group is one decode batch, no second copy)
@@ -686,9 +633,20 @@ def _merge(chunks: list[_Chunk]) -> _Chunk | None:
         for cid, (lt, pt, do, dl) in c.records.items():
             records.setdefault(cid, []).append((lt, pt, do + b0, dl))
     merged = {cid: tuple(np.concatenate([p[k] for p in parts]) for k in range(4)) for cid, parts in records.items()}
-    heads = {cid: np.concatenate([c.heads[cid] for c in chunks if cid in c.records]) for cid in merged
-             if all(cid in c.heads for c in chunks if cid in c.records)}
-    return _Chunk(buf, merged, heads)  # type: ignore[arg-type]
+    imu = {cid: tuple(np.concatenate([c.imu[cid][k] for c in chunks if cid in c.records]) for k in range(3))
+           for cid in merged if all(cid in c.imu for c in chunks if cid in c.records)}
+    return _Chunk(buf, merged, imu)  # type: ignore[arg-type]
+
+
+def _scanned_imu(buf: npt.NDArray[np.uint8], data_off: npt.NDArray[np.int64], t_ns: npt.NDArray[np.int64],
+                 acc: npt.NDArray[np.float64], flen: npt.NDArray[np.int64]) -> ImuArrays:
+    """ImuArrays of messages the record scan decoded; frame ids as decode_imu_buffer reports them
+    (one per frame_id length, ascending)."""
+    one = int(flen[0]) == int(flen.min()) == int(flen.max())
+    first = [0] if one else [int(np.argmax(flen == k)) for k in np.unique(flen).tolist()]
+    raw = buf.data
+    ids = {bytes(raw[data_off[i] + 16 : data_off[i] + 16 + int(flen[i]) - 1]).decode("utf-8", "replace"): None for i in first}
+    return ImuArrays(t_ns=t_ns, linear_acceleration=acc, frame_ids=tuple(ids))
 
 
 class BagSource:
@@ -837,7 +795,8 @@ class BagSource:
                                              start_ns=int(lt[0])))
                 continue
             if ch.msgtype == IMU_MSGTYPE:
-                imu = decode_imu_buffer(item.buf, do, dl, heads=item.heads.get(cid))
+                pre = item.imu.get(cid)
+                imu = decode_imu_buffer(item.buf, do, dl) if pre is None else _scanned_imu(item.buf, do, *pre)
                 if imu.bad_index.size:
                     yield ReadBreak(m._issue("undecodable message", f"{imu.bad_index.size} malformed sensor_msgs/Imu message(s) skipped",
                                              topics=(ch.topic,), start_ns=int(lt[imu.bad_index[0]])))
