@@ -62,8 +62,9 @@ def test_welch_push_equals_reference(nperseg: int, seed: int) -> None:
         ref.push(x[pos : pos + step])
         pos += step
     assert new.count == ref.count > 0
-    # the per-segment mean is a pairwise sum (np.mean's own order for a contiguous axis), the reference's a
-    # strided one: they differ in the last bits of the mean, which leak into the bins next to DC
+    # the per-segment mean is a sequential sum (welch_kernels.prepare_segments), the reference's np.mean a
+    # pairwise one, and |X|^2 is re^2 + im^2 there, hypot(re, im)^2 here: last bits only (the mean's leak
+    # into the bins next to DC)
     assert np.allclose(new.acc, ref.acc, rtol=1e-12, atol=1e-13 * float(ref.acc.max()))
     assert np.array_equal(new.tail, ref.tail)
     if not seed % 2:  # no NaN: the same segments as scipy.signal.welch (another library, same definition)

@@ -39,6 +39,7 @@ from scipy.fft import rfft as sp_rfft
 from comfort_nodes.analysis.chainage import StreamingChainage
 from comfort_nodes.analysis.mapping import STANDARD_GRAVITY, Mapping, SensorMap, load_mapping
 from comfort_nodes.analysis.records import RecordStore
+from comfort_nodes.analysis.welch_kernels import add_periodograms, prepare_segments
 from comfort_nodes.io.bag_reader import BagOpenError, BagSource, ImuBatch, ReadBreak, find_bags, open_bag
 from comfort_nodes.io.imu_cdr import IMU_MSGTYPE, OdometryArrays
 
@@ -343,13 +344,13 @@ def _mark_invalid(rec: dict[str, Any], reason: str) -> None:
 # ------------------------------------------------------------------------------------------------
 class _Welch:
     """Running Welch average of the one-sided PSD of 3 axes ((m/s^2)^2/Hz): Hann window, 50 %
-    overlap, mean removed per segment; segments containing NaN are skipped."""
+    overlap, mean removed per segment; segments containing NaN are skipped (scipy.signal.welch's
+    definition; compiled steps in welch_kernels, the same sums for any split of the stream)."""
 
     def __init__(self, fs_hz: float, nperseg: int) -> None:
         self.fs = fs_hz
         self.n = nperseg
         self.win = np.hanning(nperseg + 1)[:-1] if nperseg > 1 else np.ones(1)
-        self.win3 = np.repeat(self.win, 3)  # the window of each row of a (nperseg, 3) segment, flattened
         self.scale = 1.0 / (fs_hz * float(np.sum(self.win ** 2)))
         self.acc = np.zeros((nperseg // 2 + 1, 3))
         self.count = 0
@@ -360,33 +361,9 @@ class _Welch:
         hop = self.n - self.n // 2  # scipy.signal.welch: noverlap = nperseg // 2
         nseg = (buf.shape[0] - self.n) // hop + 1 if buf.shape[0] >= self.n else 0
         if nseg > 0:
-            # (nseg, n, 3) C-ordered copy from contiguous slices (a fancy row gather is ~5x slower)
-            n = self.n
-            seg = np.stack([buf[k * hop : k * hop + n] for k in range(nseg)])  # a fresh array, worked on in place
-            good = np.all(np.isfinite(seg), axis=(1, 2))
-            if not good.all():
-                seg = seg[good]
-            k = seg.shape[0]
-            if k:
-                # seg -= seg.mean(axis=1, keepdims=True); seg *= win[None, :, None], faster (numpy's inner
-                # loops over the 3 axes there are 3 elements long): each segment's mean is a pairwise sum
-                # along the contiguous axis of a transposed copy (per segment, so independent of how the
-                # stream was split; ~16x cheaper than the sequential add.accumulate it replaced, which
-                # agreed with np.mean bit for bit: on a 1-hour 9.81 m/s^2-offset test signal the PSD moved by
-                # 4e-14 of its peak, in the bins next to DC where the mean's last bit leaks; scipy.signal.welch
-                # differs from either by 3e-13), then / n; the
-                # subtraction and the window run over the flat (k, 3n) rows
-                tot = np.ascontiguousarray(seg.transpose(0, 2, 1)).sum(axis=2)
-                flat = seg.reshape(k, n * 3)
-                flat -= np.tile(tot / n, (1, n))
-                flat *= self.win3
-                p = np.abs(sp_rfft(seg, axis=1)) ** 2 * self.scale
-                p[:, 1:-1 if self.n % 2 == 0 else None] *= 2.0
-                # segment after segment into the running sum (add.accumulate): the same additions for any
-                # split of the stream into pushes (as the core's Sperling PSD), so the read batch size
-                # does not change the spectra
-                self.acc = np.add.accumulate(np.concatenate([self.acc[None], p]), axis=0)[-1]
-                self.count += k
+            seg, good = prepare_segments(np.ascontiguousarray(buf, dtype=np.float64), nseg, self.n, hop, self.win)
+            if good.any():
+                self.count += add_periodograms(self.acc, sp_rfft(seg, axis=2), good, self.scale, self.n)
             buf = buf[nseg * hop:]
         self.tail = buf.copy()
 

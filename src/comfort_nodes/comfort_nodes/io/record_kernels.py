@@ -22,9 +22,13 @@ numpy path needs a fancy-indexed gather per field and a sort per record group, ~
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import numpy.typing as npt
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 OP_MESSAGE = 0x05
 MSG_HEAD = 31  # opcode, length, channel_id, sequence, log_time, publish_time
@@ -34,17 +38,36 @@ _IMU_TAIL = 296  # 37 float64
 _ACC_REL = 200  # linear_acceleration within the float64 block
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _u64(b: npt.NDArray[np.uint8], p: int) -> np.uint64:
-    v = np.uint64(0)
-    for k in range(8):
-        v |= np.uint64(b[p + k]) << np.uint64(8 * k)
-    return v
+if sys.byteorder != "little":  # pragma: no cover - the loads below read little-endian fields natively
+    raise ImportError("record_kernels: little-endian host required")
+
+
+def _unaligned_load(width: int):  # type: ignore[no-untyped-def]
+    """An intrinsic ``load(buf, pos)``: the ``width``-bit unsigned integer at byte ``pos`` of a uint8
+    array, one unaligned machine load (byte-by-byte assembly costs ~5x more in the record scan)."""
+
+    @intrinsic
+    def load(typingctx, buf_t, pos_t):  # type: ignore[no-untyped-def]
+        ret = types.uint64 if width == 64 else types.uint32
+        sig = ret(buf_t, pos_t)
+
+        def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+            ary = context.make_array(signature.args[0])(context, builder, args[0])
+            ptr = builder.bitcast(builder.gep(ary.data, [args[1]]), ir.IntType(width).as_pointer())
+            return builder.load(ptr, align=1)
+
+        return sig, codegen
+
+    return load
+
+
+_u64 = _unaligned_load(64)
+_u32_raw = _unaligned_load(32)
 
 
 @njit(cache=True, nogil=True, inline="always")
 def _u32(b: npt.NDArray[np.uint8], p: int) -> np.int64:
-    return np.int64(b[p]) | (np.int64(b[p + 1]) << 8) | (np.int64(b[p + 2]) << 16) | (np.int64(b[p + 3]) << 24)
+    return np.int64(_u32_raw(b, p))
 
 
 @njit(cache=True, nogil=True)
@@ -65,7 +88,7 @@ def scan_records(buf, lo, hi, imu, rows, acc, n, others, k):  # type: ignore[no-
     p = lo
     status = WALK_OK
     size = buf.shape[0]
-    acc_u8 = acc.reshape(-1).view(np.uint8)
+    acc_u64 = acc.reshape(-1).view(np.uint64)  # float64 bits copied as little-endian words
     while p < hi:
         if p + 9 > hi:
             status = WALK_HEADER_CUT
@@ -98,9 +121,8 @@ def scan_records(buf, lo, hi, imu, rows, acc, n, others, k):  # type: ignore[no-
                         rows[6, n] = fl
                         rows[7, n] = 1
                         src = o + d + _ACC_REL
-                        dst = 24 * n
-                        for a in range(24):
-                            acc_u8[dst + a] = buf[src + a]
+                        for a in range(3):
+                            acc_u64[3 * n + a] = _u64(buf, src + 8 * a)
                 n += 1
         else:
             others[k, 0] = op
