@@ -603,8 +603,9 @@ class BagAnalyzer:
                 self.issue(b.topic, "timestamps", f"{bad.size - 5} more non-increasing header stamps in this batch",
                            int(t[0]), int(t[-1]), position=pos)
         # NaN / Inf
-        fin = np.isfinite(acc).all(axis=1)
-        if not fin.all():
+        all_fin = bool(np.isfinite(acc).all())  # one contiguous reduction; per row only if needed
+        fin = np.ones(acc.shape[0], bool) if all_fin else np.isfinite(acc).all(axis=1)
+        if not all_fin:
             for a, z in _runs(~fin)[:5]:
                 self.issue(b.topic, "non-finite samples", f"{z - a} sample(s) with NaN/Inf acceleration",
                            int(t[a]), int(t[z - 1]), position=pos)
