@@ -94,7 +94,7 @@ the three streams is 288 blocks (24 h of 5-minute blocks) further; older incompl
 dropped so that a position without seat sensors does not keep every floor block (R-P5)."""
 
 try:  # H1's ISO 2631-1 running RMS (MTVV) and vibration total value
-    from .statistics.iso2631 import ExponentialRunningRms, LinearRunningRms, reaction_labels
+    from .statistics.iso2631 import ExponentialRunningRms, LinearRunningRms, reaction_labels, running_ms_max
 except ImportError:  # pragma: no cover
     ExponentialRunningRms = LinearRunningRms = None  # type: ignore[assignment,misc]
     reaction_labels = None  # type: ignore[assignment]
@@ -766,18 +766,12 @@ class _Channel:
         # ISO 2631 running RMS (NaN fed as 0, the max taken over unflagged samples only)
         if self.run_lin is not None and self.run_exp is not None:
             clean = bool(chk.usable.all()) and not flags.any()
-            ok = flags == 0
-            yi = (yw if clean else np.where(np.isfinite(yw), yw, 0.0)).T  # (n, 3)
-            # running mean squares; MTVV = sqrt(max ms) == max(sqrt ms) exactly (sqrt monotone, correctly
-            # rounded; NaN propagates alike), one square root per axis instead of one per sample
-            ml = self.run_lin.process_ms(yi)
-            me = self.run_exp.process_ms(yi)
-            if clean:
-                np.maximum(self.mtvv_lin, np.sqrt(ml.max(axis=0)), out=self.mtvv_lin)
-                np.maximum(self.mtvv_exp, np.sqrt(me.max(axis=0)), out=self.mtvv_exp)
-            elif ok.any():
-                np.maximum(self.mtvv_lin, np.sqrt(ml[ok].max(axis=0)), out=self.mtvv_lin)
-                np.maximum(self.mtvv_exp, np.sqrt(me[ok].max(axis=0)), out=self.mtvv_exp)
+            # running mean squares in one compiled pass; MTVV = sqrt(max ms) == max(sqrt ms) exactly (sqrt
+            # monotone, correctly rounded; NaN propagates alike), one square root per axis
+            got = running_ms_max(self.run_lin, self.run_exp, yw, None if clean else flags == 0)
+            if got is not None:
+                np.maximum(self.mtvv_lin, np.sqrt(got[0]), out=self.mtvv_lin)
+                np.maximum(self.mtvv_exp, np.sqrt(got[1]), out=self.mtvv_exp)
         if self.psd is not None:
             self.psd.push(xa[1:], flags)
         if self.rules:
