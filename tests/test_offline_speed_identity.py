@@ -41,7 +41,7 @@ class _RefWelch(_Welch):
                 for one in seg:  # one segment at a time into the running sum
                     p = np.abs(sp_rfft(one, axis=0)) ** 2 * self.scale
                     p[1:-1 if self.n % 2 == 0 else None] *= 2.0
-                    self.acc = self.acc + p
+                    self.acc = self.acc + p.T  # the running sum is (axis, frequency)
                 self.count += seg.shape[0]
             buf = buf[nseg * hop:]
         self.tail = buf.copy()

@@ -66,6 +66,7 @@ from .statistics.en12299 import (
     n_vd,
 )
 from .statistics.percentile import PERCENTILE_RULES
+from .statistics.welch_kernels import add_periodograms, prepare_segments
 from .statistics.window_rms import Segments, SegmentSums, WindowAssembler, WindowBatch, samples_per
 
 __all__ = [
@@ -550,20 +551,13 @@ class _SperlingPsd:
         bf = np.concatenate([self._bf, flags])
         k = bf.shape[0] // self.n
         if k:
-            xs = bx[:, : k * self.n].reshape(2, k, self.n)
             good = np.flatnonzero(~np.any(bf[: k * self.n].reshape(k, self.n) != 0, axis=1))
             if good.size:
-                # all complete segments at once; each row gets the same operations as alone, and the
-                # running sum adds them one after the other (add.accumulate), so the result does not
-                # depend on how the stream was split into pushes
-                seg = xs[:, good, :] if good.size < k else xs
-                seg = (seg - seg.mean(axis=2, keepdims=True)) * self.win
-                p = np.abs(np.fft.rfft(seg, axis=2)) ** 2 * self.scale
-                p[:, :, 1:-1] *= 2.0
-                if self.n % 2:
-                    p[:, :, -1] *= 2.0
-                self.acc = np.add.accumulate(np.concatenate([self.acc[:, None, :], p], axis=1), axis=1)[:, -1, :]
-                self.count += int(good.size)
+                # the complete unflagged segments in one compiled pass each side of the FFT; every segment
+                # gets the same operations as alone and the running sum adds them one after the other,
+                # so the result does not depend on how the stream was split into pushes
+                seg, fin = prepare_segments(np.ascontiguousarray(bx), good.astype(np.int64) * self.n, self.n, self.win)
+                self.count += add_periodograms(self.acc, np.fft.rfft(seg, axis=2), fin, self.scale, self.n)
         self._bx = bx[:, k * self.n:].copy()
         self._bf = bf[k * self.n:].copy()
 

@@ -39,9 +39,9 @@ from scipy.fft import rfft as sp_rfft
 from comfort_nodes.analysis.chainage import StreamingChainage
 from comfort_nodes.analysis.mapping import STANDARD_GRAVITY, Mapping, SensorMap, load_mapping
 from comfort_nodes.analysis.records import RecordStore
-from comfort_nodes.analysis.welch_kernels import add_periodograms, prepare_segments
 from comfort_nodes.io.bag_reader import BagOpenError, BagSource, ImuBatch, ReadBreak, find_bags, open_bag
 from comfort_nodes.io.imu_cdr import IMU_MSGTYPE, OdometryArrays
+from comfort_nodes.statistics.welch_kernels import add_periodograms, prepare_segments
 
 SCHEMA_VERSION = "1.0"
 SCHEMA_ID = "comfort-analyze/summary"
@@ -352,7 +352,7 @@ class _Welch:
         self.n = nperseg
         self.win = np.hanning(nperseg + 1)[:-1] if nperseg > 1 else np.ones(1)
         self.scale = 1.0 / (fs_hz * float(np.sum(self.win ** 2)))
-        self.acc = np.zeros((nperseg // 2 + 1, 3))
+        self.acc = np.zeros((3, nperseg // 2 + 1))  # per axis
         self.count = 0
         self.tail = np.empty((0, 3))
 
@@ -361,7 +361,8 @@ class _Welch:
         hop = self.n - self.n // 2  # scipy.signal.welch: noverlap = nperseg // 2
         nseg = (buf.shape[0] - self.n) // hop + 1 if buf.shape[0] >= self.n else 0
         if nseg > 0:
-            seg, good = prepare_segments(np.ascontiguousarray(buf, dtype=np.float64), nseg, self.n, hop, self.win)
+            seg, good = prepare_segments(np.ascontiguousarray(buf.T, dtype=np.float64),
+                                         np.arange(nseg, dtype=np.int64) * hop, self.n, self.win)
             if good.any():
                 self.count += add_periodograms(self.acc, sp_rfft(seg, axis=2), good, self.scale, self.n)
             buf = buf[nseg * hop:]
@@ -369,7 +370,7 @@ class _Welch:
 
     def psd(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         f = np.fft.rfftfreq(self.n, 1.0 / self.fs)
-        return f, (self.acc / self.count if self.count else np.full_like(self.acc, np.nan))
+        return f, (self.acc.T / self.count if self.count else np.full_like(self.acc.T, np.nan))
 
 
 def band_rms_from_psd(f: npt.NDArray[np.float64], psd: npt.NDArray[np.float64], fs_hz: float,

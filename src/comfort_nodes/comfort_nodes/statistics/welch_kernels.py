@@ -1,5 +1,5 @@
-"""Compiled (numba) steps of the streaming Welch PSD (offline._Welch): segment preparation and the
-running sum of periodograms, each one pass over the data.
+"""Compiled (numba) steps of the streaming PSDs (offline._Welch for the spectra, pipeline._SperlingPsd
+for Wz): segment preparation and the running sum of periodograms, each one pass over the data.
 
 Welch's method as scipy.signal.welch defines it (Hann window, 50 % overlap, mean removed per
 segment, one-sided density scaled by 1 / (fs * sum(w^2)), interior bins doubled); the FFT itself
@@ -16,31 +16,33 @@ from numba import njit
 
 
 @njit(cache=True, nogil=True)
-def prepare_segments(buf: npt.NDArray[np.float64], nseg: int, n: int, hop: int,
+def prepare_segments(x: npt.NDArray[np.float64], starts: npt.NDArray[np.int64], n: int,
                      win: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
-    """Segments ``buf[s*hop : s*hop + n]`` of an (m, 3) signal, mean removed per axis and windowed,
-    as a contiguous (nseg, 3, n) array (FFT along the last axis), and which segments are finite
-    (a segment holding a NaN or inf is left out of the average)."""
-    out = np.empty((nseg, 3, n), np.float64)
-    good = np.ones(nseg, np.bool_)
-    for s in range(nseg):
-        b = s * hop
-        for a in range(3):
+    """Segments ``x[:, s : s + n]`` of a channel-major (ch, m) signal for every ``s`` of ``starts``,
+    mean removed per channel and windowed, as a contiguous (k, ch, n) array (FFT along the last
+    axis), and which segments are finite (a segment holding a NaN or inf is left out)."""
+    ch = x.shape[0]
+    k = starts.shape[0]
+    out = np.empty((k, ch, n), np.float64)
+    good = np.ones(k, np.bool_)
+    for j in range(k):
+        b = starts[j]
+        for a in range(ch):
             tot = 0.0
             for i in range(n):
-                tot += buf[b + i, a]
+                tot += x[a, b + i]
             if not np.isfinite(tot):
-                good[s] = False
+                good[j] = False
             mean = tot / n
             for i in range(n):
-                out[s, a, i] = (buf[b + i, a] - mean) * win[i]
+                out[j, a, i] = (x[a, b + i] - mean) * win[i]
     return out, good
 
 
 @njit(cache=True, nogil=True)
 def add_periodograms(acc: npt.NDArray[np.float64], spec: npt.NDArray[np.complex128], good: npt.NDArray[np.bool_],
                      scale: float, n: int) -> int:
-    """``acc[f, a] += |spec[s, a, f]|^2 * scale`` (interior bins doubled: one-sided density) for every
+    """``acc[a, f] += |spec[s, a, f]|^2 * scale`` (interior bins doubled: one-sided density) for every
     good segment ``s`` in order; returns the number of segments added."""
     nf = spec.shape[2]
     last = nf - 1 if n % 2 == 0 else nf  # the Nyquist bin (even n) is not doubled
@@ -49,11 +51,11 @@ def add_periodograms(acc: npt.NDArray[np.float64], spec: npt.NDArray[np.complex1
         if not good[s]:
             continue
         k += 1
-        for a in range(3):
+        for a in range(spec.shape[1]):
             for f in range(nf):
                 z = spec[s, a, f]
                 p = (z.real * z.real + z.imag * z.imag) * scale
                 if 0 < f < last:
                     p *= 2.0
-                acc[f, a] += p
+                acc[a, f] += p
     return k
