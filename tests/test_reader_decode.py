@@ -206,3 +206,42 @@ def test_scanned_imu_equals_rosbags_any_byte_order_and_frame(tmp_path: Path) -> 
         np.testing.assert_array_equal(arr.linear_acceleration, ref.linear_acceleration, err_msg=topic)
         assert set(arr.frame_ids) <= {TS.deserialize_cdr(d, "sensor_msgs/msg/Imu").header.frame_id for d in datas}
     assert not src.issues
+
+
+def test_scanned_odometry_equals_rosbags(tmp_path: Path) -> None:
+    """Odometry decoded by the record scan (little-endian, any frame ids) and by its fallback (a
+    big-endian message in the batch) equals rosbags' stamp, pose.position.x and twist.linear.x."""
+    from mcap.writer import Writer
+
+    rng = np.random.default_rng(12)
+
+    def odom(i: int, big: bool) -> bytes:
+        t = int(rng.integers(0, 2**31 - 1)) * 10**9 + int(rng.integers(0, 10**9))
+        m = TS.deserialize_cdr(tb.serialize_odom(np.array([t]), np.array([rng.uniform(0, 1e5)]),
+                                                 np.array([rng.uniform(0, 90)]))[0], "nav_msgs/msg/Odometry")
+        m.header.frame_id = "x" * int(rng.integers(0, 9))
+        m.child_frame_id = "y" * int(rng.integers(0, 9))
+        return bytes(TS.serialize_cdr(m, "nav_msgs/msg/Odometry", little_endian=not big))
+
+    topics = {"/odom/le": [odom(i, False) for i in range(200)], "/odom/mixed": [odom(i, i % 5 == 0) for i in range(200)]}
+    with (tmp_path / "o.mcap").open("wb") as f:
+        w = Writer(f, chunk_size=4096)
+        w.start()
+        sid = w.register_schema("nav_msgs/msg/Odometry", "ros2msg", b"")
+        for topic, datas in topics.items():
+            cid = w.register_channel(topic, "cdr", sid)
+            for i, d in enumerate(datas):
+                w.add_message(cid, log_time=i * 10_000_000, data=d, publish_time=i * 10_000_000)
+        w.finish()
+    got: dict[str, list] = {}
+    src = open_bag(tmp_path / "o.mcap")
+    for item in src.iter_batches():
+        if isinstance(item, tuple):
+            got.setdefault(item[0], []).append(item[1])
+    for topic, datas in topics.items():
+        ms = [TS.deserialize_cdr(d, "nav_msgs/msg/Odometry") for d in datas]
+        t = np.concatenate([o.t_ns for o in got[topic]])
+        np.testing.assert_array_equal(t, [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in ms])
+        np.testing.assert_array_equal(np.concatenate([o.chainage_m for o in got[topic]]), [m.pose.pose.position.x for m in ms])
+        np.testing.assert_array_equal(np.concatenate([o.speed_mps for o in got[topic]]), [m.twist.twist.linear.x for m in ms])
+    assert not src.issues

@@ -47,6 +47,8 @@ from comfort_nodes.io.imu_cdr import (
     decode_odometry_buffer,
 )
 from comfort_nodes.io.record_kernels import (
+    DECODE_IMU,
+    DECODE_ODOMETRY,
     MSG_HEAD,
     MSG_MIN_LEN,
     WALK_HEADER_CUT,
@@ -159,9 +161,10 @@ class _Chunk:
     buf: npt.NDArray[np.uint8]
     records: dict[int, tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]]
     # channel id -> (log_time_ns, publish_time_ns, data_offset, data_length)
-    imu: dict[int, tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.int64]]] = field(default_factory=dict)
-    # channel id -> (stamp_ns, linear_acceleration, frame_id length) of every message (same order as
-    # records), when the record scan decoded all of them (record_kernels.scan_records)
+    decoded: dict[int, tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.int64]]] = field(default_factory=dict)
+    # channel id -> (stamp_ns, values (n, 3), frame_id length) of every message (same order as records)
+    # when the record scan decoded all of them (record_kernels.scan_records): Imu linear_acceleration,
+    # or Odometry (chainage, speed, 0)
 
 
 class _Rows:
@@ -222,7 +225,7 @@ class _McapFile:
         self._gbuf: npt.NDArray[np.uint8] | None = None  # the current group's decompressed bytes (a new one per group)
         self._zstd: Any = None  # zstandard.ZstdDecompressor, created on the first zstd chunk
         self._rows: _Rows | None = None  # the current group's message records, scanned chunk by chunk
-        self._imu_cdr = np.zeros(65536, np.uint8)  # channel id -> 1 for sensor_msgs/Imu in CDR (decoded by the scan)
+        self._decode = np.zeros(65536, np.uint8)  # channel id -> what the record scan decodes (Imu, Odometry in CDR)
         self._read_summary()
 
     # -- summary (optional: a killed recorder leaves none) -------------------------------------
@@ -292,7 +295,8 @@ class _McapFile:
         if not msgtype and topic in self.hints:
             msgtype = self.hints[topic].msgtype
         self.channels[cid] = _Channel(cid, topic, msgtype, enc, meta.get("offered_qos_profiles", ""))
-        self._imu_cdr[cid] = msgtype == IMU_MSGTYPE and enc == "cdr"
+        if enc == "cdr":
+            self._decode[cid] = {IMU_MSGTYPE: DECODE_IMU, ODOMETRY_MSGTYPE: DECODE_ODOMETRY}.get(msgtype, 0)
         if not msgtype:
             self.issues.append(ReadIssue(self.name, "missing schema",
                                          f"channel {cid} has schema id {sid}, which is not in the file; its messages are skipped",
@@ -516,7 +520,7 @@ class _McapFile:
         """Add the message records of the chunk ``buf[lo:hi]`` to ``rows``; read its schema and channel
         records; a record that is cut short or overruns the chunk ends the walk with an issue."""
         rows.reserve(hi - lo)
-        rows.n, k, status, stop = scan_records(buf, lo, hi, self._imu_cdr, rows.rows, rows.acc, rows.n, rows.others, 0)
+        rows.n, k, status, stop = scan_records(buf, lo, hi, self._decode, rows.rows, rows.acc, rows.n, rows.others, 0)
         raw = buf.data
         for op, off, ln in rows.others[:k].tolist():
             if op not in (_OP_SCHEMA, _OP_CHANNEL):
@@ -585,12 +589,12 @@ class _McapFile:
 
     def _columns(self, buf: npt.NDArray[np.uint8], rows: _Rows, pos: int) -> Iterator[_Chunk]:
         """The scanned message records by channel: log-time order within a channel (file order where
-        log times tie), and the IMU messages the scan decoded."""
+        log times tie), and the Imu / Odometry messages the scan decoded."""
         if not rows.n:
             return
         r_all, acc_all, groups = group_by_channel(rows.rows[:, : rows.n], rows.acc[: rows.n])
         records = {}
-        imu = {}
+        decoded = {}
         for cid, a, b in groups.tolist():
             r = r_all[:, a:b]
             lt = r[3]
@@ -608,9 +612,9 @@ class _McapFile:
                 lt = r[3]
             records[cid] = (lt, r[4], r[0] + MSG_HEAD, r[1] - MSG_MIN_LEN)
             if bool(r[7].all()):
-                imu[cid] = (r[5], acc, r[6])
+                decoded[cid] = (r[5], acc, r[6])
             self.channels[cid].count += cnt
-        yield _Chunk(buf, records, imu)
+        yield _Chunk(buf, records, decoded)
 
 
 GROUP_BYTES = 8 << 20  # parse several small decompressed chunks at once (= MERGE_BYTES: one group is one decode batch, no second copy)
@@ -633,9 +637,9 @@ def _merge(chunks: list[_Chunk]) -> _Chunk | None:
         for cid, (lt, pt, do, dl) in c.records.items():
             records.setdefault(cid, []).append((lt, pt, do + b0, dl))
     merged = {cid: tuple(np.concatenate([p[k] for p in parts]) for k in range(4)) for cid, parts in records.items()}
-    imu = {cid: tuple(np.concatenate([c.imu[cid][k] for c in chunks if cid in c.records]) for k in range(3))
-           for cid in merged if all(cid in c.imu for c in chunks if cid in c.records)}
-    return _Chunk(buf, merged, imu)  # type: ignore[arg-type]
+    decoded = {cid: tuple(np.concatenate([c.decoded[cid][k] for c in chunks if cid in c.records]) for k in range(3))
+               for cid in merged if all(cid in c.decoded for c in chunks if cid in c.records)}
+    return _Chunk(buf, merged, decoded)  # type: ignore[arg-type]
 
 
 def _scanned_imu(buf: npt.NDArray[np.uint8], data_off: npt.NDArray[np.int64], t_ns: npt.NDArray[np.int64],
@@ -795,7 +799,7 @@ class BagSource:
                                              start_ns=int(lt[0])))
                 continue
             if ch.msgtype == IMU_MSGTYPE:
-                pre = item.imu.get(cid)
+                pre = item.decoded.get(cid)
                 imu = decode_imu_buffer(item.buf, do, dl) if pre is None else _scanned_imu(item.buf, do, *pre)
                 if imu.bad_index.size:
                     yield ReadBreak(m._issue("undecodable message", f"{imu.bad_index.size} malformed sensor_msgs/Imu message(s) skipped",
@@ -804,7 +808,9 @@ class BagSource:
                     lt = lt[keep]
                 yield ImuBatch(ch.topic, imu, lt)
             elif ch.msgtype == ODOMETRY_MSGTYPE:
-                yield ch.topic, decode_odometry_buffer(item.buf, do, dl)
+                pre = item.decoded.get(cid)
+                yield ch.topic, (decode_odometry_buffer(item.buf, do, dl) if pre is None else
+                                 OdometryArrays(pre[0], np.ascontiguousarray(pre[1][:, 0]), np.ascontiguousarray(pre[1][:, 1])))
 
     def _sqlite_batches(self, want: set[str] | None) -> Iterator[ImuBatch | tuple[str, OdometryArrays] | ReadBreak]:
         pend: dict[str, list[RawMessage]] = {}

@@ -9,6 +9,8 @@ Byte layouts implemented:
   4-byte encapsulation header ``00 01 00 00``, stamp (int32 sec, uint32 nanosec), frame_id (uint32
   length L incl. NUL, L bytes), then 37 float64 aligned to 8 bytes relative to the payload start;
   linear_acceleration at 200 bytes into them.
+- ``nav_msgs/Odometry`` in CDR: stamp, frame_id, child_frame_id (aligned to 4), then the pose
+  (position, orientation, 36 covariance) and twist float64 aligned to 8 (imu_cdr.decode_odometry_buffer).
 
 These kernels are the fast path only: anything they do not accept (a big-endian message, a
 malformed one) makes them report "not all accepted", and the caller takes the general numpy path
@@ -36,6 +38,8 @@ MSG_MIN_LEN = 22  # a message body without data
 WALK_OK, WALK_HEADER_CUT, WALK_OVERRUN = 0, 1, 2
 _IMU_TAIL = 296  # 37 float64
 _ACC_REL = 200  # linear_acceleration within the float64 block
+_TWIST_REL = 8 * (3 + 4 + 36)  # nav_msgs/Odometry: twist.twist.linear after pose (position, orientation, covariance)
+DECODE_IMU, DECODE_ODOMETRY = 1, 2  # what the scan decodes on a channel (``decode[channel id]``)
 
 
 if sys.byteorder != "little":  # pragma: no cover - the loads below read little-endian fields natively
@@ -71,13 +75,14 @@ def _u32(b: npt.NDArray[np.uint8], p: int) -> np.int64:
 
 
 @njit(cache=True, nogil=True)
-def scan_records(buf, lo, hi, imu, rows, acc, n, others, k):  # type: ignore[no-untyped-def]
+def scan_records(buf, lo, hi, decode, rows, acc, n, others, k):  # type: ignore[no-untyped-def]
     """Walk the records of ``buf[lo:hi]`` (one decompressed chunk, just written, so in cache) and
     append a row per message record (length >= 22) to ``rows`` (shape (8, capacity): one contiguous
     array per column) from row ``n`` on:
-    (offset, length, channel id, log_time, publish_time, stamp_ns, frame_id length, decoded), and for
-    channels with ``imu[channel id]`` set, a well-formed little-endian Imu's stamp and
-    linear_acceleration (``decoded`` = 1; 0 = left to the general decoder). Every other record is
+    (offset, length, channel id, log_time, publish_time, stamp_ns, frame_id length, decoded), and by
+    ``decode[channel id]``: DECODE_IMU, a well-formed little-endian Imu's stamp and linear_acceleration
+    into ``acc``; DECODE_ODOMETRY, a little-endian Odometry's stamp, pose.pose.position.x and
+    twist.twist.linear.x (``decoded`` = 1; 0 = left to the general decoder). Every other record is
     appended to ``others`` from row ``k`` on as (opcode, offset, length).
 
     ``rows``/``acc`` need room for (hi - lo) // 31 more rows and ``others`` for (hi - lo) // 9.
@@ -110,7 +115,8 @@ def scan_records(buf, lo, hi, imu, rows, acc, n, others, k):  # type: ignore[no-
                 rows[7, n] = 0
                 o = p + MSG_HEAD
                 dl = m - MSG_MIN_LEN
-                if imu[c] and dl >= 4 + 12 + 1 + _IMU_TAIL and o + dl <= size and buf[o] == 0 and buf[o + 1] == 1:
+                kind = decode[c]
+                if kind == DECODE_IMU and dl >= 4 + 12 + 1 + _IMU_TAIL and o + dl <= size and buf[o] == 0 and buf[o + 1] == 1:
                     fl = _u32(buf, o + 12)
                     d = 4 + ((12 + fl + 7) // 8) * 8
                     if fl >= 1 and d + _IMU_TAIL <= dl:
@@ -123,6 +129,22 @@ def scan_records(buf, lo, hi, imu, rows, acc, n, others, k):  # type: ignore[no-
                         src = o + d + _ACC_REL
                         for a in range(3):
                             acc_u64[3 * n + a] = _u64(buf, src + 8 * a)
+                elif kind == DECODE_ODOMETRY and dl >= 4 + 20 + 8 * 49 and o + dl <= size and buf[o] == 0 and buf[o + 1] == 1:
+                    l1 = _u32(buf, o + 12)
+                    p2 = ((12 + l1 + 3) // 4) * 4  # child_frame_id, relative to the payload start
+                    if l1 >= 1 and p2 + 8 <= dl:
+                        l2 = _u32(buf, o + 4 + p2)
+                        p3 = 4 + ((p2 + 4 + l2 + 7) // 8) * 8  # pose.pose.position
+                        if l2 >= 1 and p3 + _TWIST_REL + 8 * 42 <= dl:
+                            sec = _u32(buf, o + 4)
+                            if sec >= 2**31:
+                                sec -= 2**32
+                            rows[5, n] = sec * 1_000_000_000 + _u32(buf, o + 8)
+                            rows[6, n] = l1
+                            rows[7, n] = 1
+                            acc_u64[3 * n] = _u64(buf, o + p3)  # position.x: chainage
+                            acc_u64[3 * n + 1] = _u64(buf, o + p3 + _TWIST_REL)  # twist.linear.x: speed
+                            acc_u64[3 * n + 2] = 0
                 n += 1
         else:
             others[k, 0] = op
