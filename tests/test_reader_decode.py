@@ -175,14 +175,14 @@ def test_find_bags_expands_folders(tmp_path: Path) -> None:
     assert find_bags([killed]) == [killed] and find_bags([bare]) == [bare]
 
 
-def _raw_mcap(path: Path, topics: dict[str, list[bytes]], chunk_size: int = 4096) -> Path:
-    """A bare MCAP file (mcap's own writer) with the given serialized Imu messages, 5 ms apart."""
+def _raw_mcap(path: Path, topics: dict[str, list[bytes]], msgtype: str = "sensor_msgs/msg/Imu") -> Path:
+    """A bare MCAP file (mcap's own writer, 4 kB chunks) with the given serialized messages, 5 ms apart."""
     from mcap.writer import Writer
 
     with path.open("wb") as f:
-        w = Writer(f, chunk_size=chunk_size)
+        w = Writer(f, chunk_size=4096)
         w.start()
-        sid = w.register_schema("sensor_msgs/msg/Imu", "ros2msg", b"")
+        sid = w.register_schema(msgtype, "ros2msg", b"")
         for topic, datas in topics.items():
             cid = w.register_channel(topic, "cdr", sid)
             for i, d in enumerate(datas):
@@ -211,8 +211,6 @@ def test_scanned_imu_equals_rosbags_any_byte_order_and_frame(tmp_path: Path) -> 
 def test_scanned_odometry_equals_rosbags(tmp_path: Path) -> None:
     """Odometry decoded by the record scan (little-endian, any frame ids) and by its fallback (a
     big-endian message in the batch) equals rosbags' stamp, pose.position.x and twist.linear.x."""
-    from mcap.writer import Writer
-
     rng = np.random.default_rng(12)
 
     def odom(i: int, big: bool) -> bytes:
@@ -224,17 +222,8 @@ def test_scanned_odometry_equals_rosbags(tmp_path: Path) -> None:
         return bytes(TS.serialize_cdr(m, "nav_msgs/msg/Odometry", little_endian=not big))
 
     topics = {"/odom/le": [odom(i, False) for i in range(200)], "/odom/mixed": [odom(i, i % 5 == 0) for i in range(200)]}
-    with (tmp_path / "o.mcap").open("wb") as f:
-        w = Writer(f, chunk_size=4096)
-        w.start()
-        sid = w.register_schema("nav_msgs/msg/Odometry", "ros2msg", b"")
-        for topic, datas in topics.items():
-            cid = w.register_channel(topic, "cdr", sid)
-            for i, d in enumerate(datas):
-                w.add_message(cid, log_time=i * 10_000_000, data=d, publish_time=i * 10_000_000)
-        w.finish()
     got: dict[str, list] = {}
-    src = open_bag(tmp_path / "o.mcap")
+    src = open_bag(_raw_mcap(tmp_path / "o.mcap", topics, "nav_msgs/msg/Odometry"))
     for item in src.iter_batches():
         if isinstance(item, tuple):
             got.setdefault(item[0], []).append(item[1])

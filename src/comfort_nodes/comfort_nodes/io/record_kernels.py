@@ -74,6 +74,15 @@ def _u32(b: npt.NDArray[np.uint8], p: int) -> np.int64:
     return np.int64(_u32_raw(b, p))
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _stamp_ns(b: npt.NDArray[np.uint8], o: int) -> np.int64:
+    """builtin_interfaces/Time of a little-endian CDR header at payload ``o``: int32 sec, uint32 nanosec."""
+    sec = _u32(b, o + 4)
+    if sec >= 2**31:
+        sec -= 2**32
+    return sec * 1_000_000_000 + _u32(b, o + 8)
+
+
 @njit(cache=True, nogil=True)
 def scan_records(buf, lo, hi, decode, rows, acc, n, others, k):  # type: ignore[no-untyped-def]
     """Walk the records of ``buf[lo:hi]`` (one decompressed chunk, just written, so in cache) and
@@ -120,10 +129,7 @@ def scan_records(buf, lo, hi, decode, rows, acc, n, others, k):  # type: ignore[
                     fl = _u32(buf, o + 12)
                     d = 4 + ((12 + fl + 7) // 8) * 8
                     if fl >= 1 and d + _IMU_TAIL <= dl:
-                        sec = _u32(buf, o + 4)
-                        if sec >= 2**31:
-                            sec -= 2**32
-                        rows[5, n] = sec * 1_000_000_000 + _u32(buf, o + 8)
+                        rows[5, n] = _stamp_ns(buf, o)
                         rows[6, n] = fl
                         rows[7, n] = 1
                         src = o + d + _ACC_REL
@@ -136,10 +142,7 @@ def scan_records(buf, lo, hi, decode, rows, acc, n, others, k):  # type: ignore[
                         l2 = _u32(buf, o + 4 + p2)
                         p3 = 4 + ((p2 + 4 + l2 + 7) // 8) * 8  # pose.pose.position
                         if l2 >= 1 and p3 + _TWIST_REL + 8 * 42 <= dl:
-                            sec = _u32(buf, o + 4)
-                            if sec >= 2**31:
-                                sec -= 2**32
-                            rows[5, n] = sec * 1_000_000_000 + _u32(buf, o + 8)
+                            rows[5, n] = _stamp_ns(buf, o)
                             rows[6, n] = l1
                             rows[7, n] = 1
                             acc_u64[3 * n] = _u64(buf, o + p3)  # position.x: chainage
