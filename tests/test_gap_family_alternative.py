@@ -41,6 +41,16 @@ def test_unequal_suspension_change_is_no_payload_however_much_the_payload_fit_ta
     assert family_alternative(res, fam) is None
 
 
+def test_payload_fitting_as_well_alone_is_the_alternative_to_an_unequal_suspension_fit() -> None:
+    # seed 7 case 34 (dev): payload x1.44 fitted as a suspension k x0.78, c x0.54 (not payload-like: c/k =
+    # 0.69), while the payload's one parameter took 0.536 of the gap against the suspension's two 0.503
+    fam = _family(0.78, 0.54)
+    assert fam["equivalent"] < 0.5
+    res = [_res("suspension", 0.503, {"k_scale": 0.78, "c_scale": 0.54}),
+           _res("flexible_modes", 0.336, {"f_hz": 9.6, "zeta": 0.022}), _res("payload", 0.536, {"mass_scale": 1.27})]
+    assert family_alternative(res, fam) == "payload"
+
+
 def test_payload_first_keeps_the_share_rule() -> None:
     res = [_res("payload", 0.4, {"mass_scale": 1.4}), _res("suspension", 0.3, {"k_scale": 0.7, "c_scale": 0.7})]
     assert family_alternative(res, _family(0.7, 0.7)) == "suspension"  # 0.3 >= 0.6 x 0.4

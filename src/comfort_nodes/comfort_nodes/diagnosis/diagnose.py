@@ -509,12 +509,15 @@ def family_alternative(results: list[CandidateResult], family: dict | None = Non
     explanation of the same gap (a mass M and a suspension k = c = 1/M are one gap), ranked second when
     no second effect is named.
 
-    - Best suspension: payload exactly when the suspension fit is *payload-like* (``family["equivalent"]``
-      of :func:`rigid_family` >= 0.5: k and c scaled alike), since that fit is itself the payload
+    - Best suspension: payload when the suspension fit is *payload-like* (``family["equivalent"]`` of
+      :func:`rigid_family` >= 0.5: k and c scaled alike), since that fit is itself the payload
       explanation of the rigid band (M_eq = 1/sqrt(k·c)); a fit with k and c scaled unequally is no
-      payload's, however much the payload's own 1-D fit takes from the same gap. (That 1-D fit is not
-      the judge either way: it also moves the bending mode, whose frequency the model knows only to
-      ±15 %; the same uncertainty is why the bending vote orders the two but does not exclude one.)
+      payload's, however much of the same gap the payload's own 1-D fit takes, *unless* that one
+      parameter takes at least as much as the suspension's two (parsimony: the unequal k/c is then
+      within what the model's ±15 % on each and the fit allow; seed 7 case 34, payload x1.44 fitted as
+      k x0.78, c x0.54 with the payload's fit taking 0.54 against 0.50). (The 1-D fit is not the judge
+      otherwise: it also moves the bending mode, whose frequency the model knows only to ±15 %; the
+      same uncertainty is why the bending vote orders the two but does not exclude one.)
     - Best payload: suspension when, fitted alone, it explains most of the same gap (>= ALTERNATIVE_SHARE
       of the payload's reduction; with two parameters it can always reproduce a mass change)."""
     if not results or results[0].key not in FAMILY:
@@ -523,7 +526,8 @@ def family_alternative(results: list[CandidateResult], family: dict | None = Non
     if other is None or not other.params or results[0].fit_reduction <= 0:
         return None
     if results[0].key == "suspension":
-        return other.key if (family or {}).get("equivalent", 0.0) >= 0.5 else None
+        alike = (family or {}).get("equivalent", 0.0) >= 0.5
+        return other.key if alike or other.fit_reduction >= results[0].fit_reduction else None
     return other.key if other.fit_reduction >= ALTERNATIVE_SHARE * results[0].fit_reduction else None
 
 
