@@ -2,7 +2,7 @@
 
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 PACKAGE = "comfort_nodes"
 
@@ -18,7 +18,10 @@ setup(
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],
-    zip_safe=True,
+    # C kernels (record scan, running RMS, Welch steps), loaded with ctypes by comfort_nodes/native.py;
+    # no floating-point contraction, so every operation is the IEEE one the source writes
+    ext_modules=[Extension(f"{PACKAGE}._native", [f"{PACKAGE}/_native.c"], extra_compile_args=["-O3", "-ffp-contract=off"])],
+    zip_safe=False,
     maintainer="Ride comfort team",
     maintainer_email="ride-comfort@example.org",
     description="EN 12299 / ISO 2631 ride-comfort monitoring for railway vehicles",

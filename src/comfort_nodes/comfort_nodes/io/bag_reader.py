@@ -520,7 +520,7 @@ class _McapFile:
         """Add the message records of the chunk ``buf[lo:hi]`` to ``rows``; read its schema and channel
         records; a record that is cut short or overruns the chunk ends the walk with an issue."""
         rows.reserve(hi - lo)
-        rows.n, k, status, stop = scan_records(buf, lo, hi, self._decode, rows.rows, rows.acc, rows.n, rows.others, 0)
+        rows.n, k, status, stop = scan_records(buf, lo, hi, self._decode, rows.rows, rows.acc, rows.n, rows.others)
         raw = buf.data
         for op, off, ln in rows.others[:k].tolist():
             if op not in (_OP_SCHEMA, _OP_CHANNEL):
@@ -592,7 +592,7 @@ class _McapFile:
         log times tie), and the Imu / Odometry messages the scan decoded."""
         if not rows.n:
             return
-        r_all, acc_all, groups = group_by_channel(rows.rows[:, : rows.n], rows.acc[: rows.n])
+        r_all, acc_all, groups = group_by_channel(rows.rows, rows.acc, rows.n)
         records = {}
         decoded = {}
         for cid, a, b in groups.tolist():

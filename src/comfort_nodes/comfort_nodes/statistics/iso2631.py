@@ -23,9 +23,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike
 from scipy import signal
+
+from comfort_nodes import native
 
 __all__ = [
     "COMFORT_FACTORS",
@@ -185,75 +186,15 @@ class ExponentialRunningRms:
         return np.maximum(y, 0.0).T
 
 
-@njit(cache=True, nogil=True)
-def _running_ms_max(x, ok, tail, s, zi, b0, a1):  # type: ignore[no-untyped-def]
-    """One pass of both running mean squares over a (ch, n) block (non-finite samples fed as 0), with
-    exactly the arithmetic of LinearRunningRms.process_ms (sequential moving sum, clipped at 0, / N)
-    and ExponentialRunningRms.process_ms (lfilter's y = z + b0·x², z = 0·x² − a1·y); the states
-    ``tail`` (ch, N), ``s`` (ch,), ``zi`` (ch, 1) are updated in place. Returns the maxima over the
-    samples where ``ok`` (length n, or length 0 for all) and how many there were; NaN propagates."""
-    ch, n = x.shape
-    nw = tail.shape[1]
-    all_ok = ok.shape[0] == 0
-    lin = np.full(ch, -np.inf)
-    ex = np.full(ch, -np.inf)
-    n_ok = 0
-    for i in range(n):
-        if all_ok or ok[i]:
-            n_ok += 1
-    for c in range(ch):
-        acc = s[c]
-        z = zi[c, 0]
-        m_l = -np.inf
-        m_e = -np.inf
-        nan_l = False
-        nan_e = False
-        for i in range(n):
-            v = x[c, i]
-            x2 = v * v if np.isfinite(v) else 0.0
-            if i < nw:
-                old = tail[c, i]
-            else:
-                w = x[c, i - nw]
-                old = w * w if np.isfinite(w) else 0.0
-            acc = acc + (x2 - old)
-            y = z + b0 * x2
-            z = 0.0 * x2 - a1 * y
-            if all_ok or ok[i]:
-                ml = max(acc, 0.0) / nw
-                me = max(y, 0.0)
-                if ml != ml:
-                    nan_l = True
-                elif ml > m_l:
-                    m_l = ml
-                if me != me:
-                    nan_e = True
-                elif me > m_e:
-                    m_e = me
-        lin[c] = np.nan if nan_l else m_l
-        ex[c] = np.nan if nan_e else m_e
-        s[c] = acc
-        zi[c, 0] = z
-        # the last N squared samples, oldest first
-        if n >= nw:
-            for k in range(nw):
-                w = x[c, n - nw + k]
-                tail[c, k] = w * w if np.isfinite(w) else 0.0
-        else:
-            for k in range(nw - n):
-                tail[c, k] = tail[c, k + n]
-            for k in range(n):
-                w = x[c, k]
-                tail[c, nw - n + k] = w * w if np.isfinite(w) else 0.0
-    return lin, ex, n_ok
-
-
 def running_ms_max(lin: LinearRunningRms, exp: ExponentialRunningRms, a_w_cm: np.ndarray,
                    ok: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray] | None:
     """Maxima of both running mean squares (ISO 2631-1 eq. 2 and 3; MTVV = their square roots,
     eq. 4) over one channel-major (ch, n) block, non-finite samples fed as 0, taken over the samples
     where ``ok`` (all if None); both filters' states advance exactly as ``process_ms`` would (the
-    same bits for any split of the signal). None if no sample is ok."""
+    same bits for any split of the signal). None if no sample is ok.
+
+    One compiled pass (``ck_running_ms_max`` in _native.c) with the arithmetic of ``process_ms``:
+    the sequential moving sum clipped at 0 and divided by N, and lfilter's y = z + b0·x², z = 0·x² − a1·y."""
     x = np.ascontiguousarray(a_w_cm, dtype=np.float64)
     ch = x.shape[0]
     if lin._tail is None or lin._sum is None:
@@ -263,8 +204,8 @@ def running_ms_max(lin: LinearRunningRms, exp: ExponentialRunningRms, a_w_cm: np
         exp._zi = np.zeros((ch, 1))
     if lin._tail.shape[0] != ch or exp._zi.shape != (ch, 1):
         raise ValueError("running_ms_max: channel layout changed")
-    okv = np.empty(0, np.bool_) if ok is None else np.ascontiguousarray(ok, dtype=np.bool_)
-    m_l, m_e, n_ok = _running_ms_max(x, okv, lin._tail, lin._sum, exp._zi, float(exp._b[0]), float(exp._a[1]))
+    okv = None if ok is None else np.ascontiguousarray(ok, dtype=np.bool_)
+    m_l, m_e, n_ok = native.running_ms_max(x, okv, lin._tail, lin._sum, exp._zi, float(exp._b[0]), float(exp._a[1]))
     return (m_l, m_e) if n_ok else None
 
 

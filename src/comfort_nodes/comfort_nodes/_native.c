@@ -1,0 +1,240 @@
+/* Compiled kernels of the comfort suite, loaded with ctypes by comfort_nodes/native.py.
+ *
+ * One pass each, no Python per record or per sample; the callers keep every check and every error
+ * message (native.py validates shapes and dtypes, the Python code decides what is an issue).
+ *
+ * - ck_scan_records: walk the records of one decompressed MCAP chunk (MCAP specification, "Records":
+ *   opcode u8, length u64 LE, body; a Message body is channel u16, sequence u32, log_time u64,
+ *   publish_time u64, data), decoding little-endian CDR sensor_msgs/Imu (stamp, linear_acceleration)
+ *   and nav_msgs/Odometry (stamp, pose.position.x, twist.linear.x) on the channels marked in decode[].
+ * - ck_group_by_channel: stable counting sort of the scanned rows by channel id.
+ * - ck_running_ms_max: ISO 2631-1 eq. 2 and 3 running mean squares (the arithmetic of
+ *   statistics.iso2631.LinearRunningRms / ExponentialRunningRms.process_ms), their maxima.
+ * - ck_prepare_segments / ck_add_periodograms: Welch segments (mean removed, windowed) and the
+ *   running sum of one-sided periodograms (scipy.signal.welch's definition; FFT stays in scipy).
+ *
+ * Little-endian host assumed (checked by native.py). Built without -ffast-math and with
+ * -ffp-contract=off so that every addition and multiplication is the IEEE operation written here.
+ * A plain C library rather than numba: numba's LLVM costs ~108 MB of resident memory in every process
+ * that loads a kernel, which the 10 GB-bag memory goal (< 500 MB) cannot afford.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define OP_MESSAGE 0x05
+#define MSG_HEAD 31
+#define MSG_MIN_LEN 22
+#define IMU_TAIL 296
+#define ACC_REL 200
+#define TWIST_REL (8 * (3 + 4 + 36))
+#define DECODE_IMU 1
+#define DECODE_ODOMETRY 2
+#define WALK_OK 0
+#define WALK_HEADER_CUT 1
+#define WALK_OVERRUN 2
+
+static inline uint64_t ld64(const uint8_t *b, int64_t p) { uint64_t v; memcpy(&v, b + p, 8); return v; }
+static inline int64_t ld32(const uint8_t *b, int64_t p) { uint32_t v; memcpy(&v, b + p, 4); return (int64_t)v; }
+
+static inline int64_t stamp_ns(const uint8_t *b, int64_t o) {
+    int64_t sec = ld32(b, o + 4);
+    if (sec >= ((int64_t)1 << 31)) sec -= ((int64_t)1 << 32);
+    return sec * 1000000000LL + ld32(b, o + 8);
+}
+
+/* rows: (8, cap) int64, row-major (one contiguous column per field): offset, length, channel,
+ * log_time, publish_time, stamp_ns, frame_id length, decoded. acc: (cap, 3) float64.
+ * others: (ocap, 3) int64 (opcode, offset, length). res[0..3] = n, k, status, stop. */
+void ck_scan_records(const uint8_t *buf, int64_t size, int64_t lo, int64_t hi, const uint8_t *decode,
+                     int64_t *rows, int64_t cap, double *acc, int64_t n, int64_t *others, int64_t k,
+                     int64_t *res) {
+    int64_t p = lo, status = WALK_OK;
+    while (p < hi) {
+        if (p + 9 > hi) { status = WALK_HEADER_CUT; break; }
+        uint64_t ln = ld64(buf, p + 1);
+        if (ln > (uint64_t)(hi - p - 9)) { status = WALK_OVERRUN; break; }
+        int64_t m = (int64_t)ln;
+        uint8_t op = buf[p];
+        if (op == OP_MESSAGE) {
+            if (m >= MSG_MIN_LEN) {
+                int64_t c = (int64_t)buf[p + 9] | ((int64_t)buf[p + 10] << 8);
+                rows[0 * cap + n] = p;
+                rows[1 * cap + n] = m;
+                rows[2 * cap + n] = c;
+                rows[3 * cap + n] = (int64_t)ld64(buf, p + 15);
+                rows[4 * cap + n] = (int64_t)ld64(buf, p + 23);
+                rows[7 * cap + n] = 0;
+                int64_t o = p + MSG_HEAD, dl = m - MSG_MIN_LEN;
+                uint8_t kind = decode[c];
+                if (o + dl <= size && dl >= 4 && buf[o] == 0 && buf[o + 1] == 1) {
+                    if (kind == DECODE_IMU && dl >= 4 + 12 + 1 + IMU_TAIL) {
+                        int64_t fl = ld32(buf, o + 12);
+                        int64_t d = 4 + ((12 + fl + 7) / 8) * 8;
+                        if (fl >= 1 && d + IMU_TAIL <= dl) {
+                            rows[5 * cap + n] = stamp_ns(buf, o);
+                            rows[6 * cap + n] = fl;
+                            rows[7 * cap + n] = 1;
+                            memcpy(acc + 3 * n, buf + o + d + ACC_REL, 24);
+                        }
+                    } else if (kind == DECODE_ODOMETRY && dl >= 4 + 20 + 8 * 49) {
+                        int64_t l1 = ld32(buf, o + 12);
+                        int64_t p2 = ((12 + l1 + 3) / 4) * 4; /* child_frame_id, from the payload start */
+                        if (l1 >= 1 && p2 + 8 <= dl) {
+                            int64_t l2 = ld32(buf, o + 4 + p2);
+                            int64_t p3 = 4 + ((p2 + 4 + l2 + 7) / 8) * 8; /* pose.pose.position */
+                            if (l2 >= 1 && p3 + TWIST_REL + 8 * 42 <= dl) {
+                                rows[5 * cap + n] = stamp_ns(buf, o);
+                                rows[6 * cap + n] = l1;
+                                rows[7 * cap + n] = 1;
+                                memcpy(acc + 3 * n, buf + o + p3, 8);             /* chainage */
+                                memcpy(acc + 3 * n + 1, buf + o + p3 + TWIST_REL, 8); /* speed */
+                                acc[3 * n + 2] = 0.0;
+                            }
+                        }
+                    }
+                }
+                n++;
+            }
+        } else {
+            others[3 * k] = op;
+            others[3 * k + 1] = p;
+            others[3 * k + 2] = m;
+            k++;
+        }
+        p += 9 + m;
+    }
+    res[0] = n;
+    res[1] = k;
+    res[2] = status;
+    res[3] = p;
+}
+
+/* rows (8, cap) with n used -> out (8, n) and out_acc (n, 3) by channel id ascending, file order
+ * kept within a channel; groups (gcap, 3): channel, start, end. Returns the number of groups, or
+ * -(number needed) when gcap is too small (nothing written), or -1 - INT32_MAX on allocation failure. */
+int64_t ck_group_by_channel(const int64_t *rows, int64_t cap, const double *acc, int64_t n, int64_t *out,
+                            double *out_acc, int64_t *groups, int64_t gcap) {
+    int64_t top = 0;
+    for (int64_t i = 0; i < n; i++) if (rows[2 * cap + i] > top) top = rows[2 * cap + i];
+    int64_t *counts = calloc((size_t)top + 1, sizeof(int64_t));
+    if (!counts) return -1 - (int64_t)INT32_MAX;
+    for (int64_t i = 0; i < n; i++) counts[rows[2 * cap + i]]++;
+    int64_t ng = 0;
+    for (int64_t c = 0; c <= top; c++) if (counts[c]) ng++;
+    if (ng > gcap) { free(counts); return -ng; }
+    int64_t g = 0, a = 0;
+    for (int64_t c = 0; c <= top; c++) {
+        if (!counts[c]) continue;
+        groups[3 * g] = c;
+        groups[3 * g + 1] = a;
+        groups[3 * g + 2] = a + counts[c];
+        int64_t cnt = counts[c];
+        counts[c] = a; /* next slot of channel c */
+        a += cnt;
+        g++;
+    }
+    for (int64_t i = 0; i < n; i++) {
+        int64_t j = counts[rows[2 * cap + i]]++;
+        for (int f = 0; f < 8; f++) out[f * n + j] = rows[f * cap + i];
+        memcpy(out_acc + 3 * j, acc + 3 * i, 24);
+    }
+    free(counts);
+    return ng;
+}
+
+/* x (ch, n) weighted acceleration (non-finite fed as 0); ok (n) or NULL (all); tail (ch, nw) the last
+ * nw squared samples, oldest first; s (ch) moving sum; zi (ch) exponential state; b0, a1 the
+ * exponential filter. lin/ex (ch): maxima over the ok samples (NaN propagates). Returns n_ok. */
+int64_t ck_running_ms_max(const double *x, int64_t ch, int64_t n, const uint8_t *ok, double *tail, int64_t nw,
+                          double *s, double *zi, double b0, double a1, double *lin, double *ex) {
+    int64_t n_ok = 0;
+    for (int64_t i = 0; i < n; i++) if (!ok || ok[i]) n_ok++;
+    for (int64_t c = 0; c < ch; c++) {
+        const double *xc = x + c * n;
+        double *tc = tail + c * nw;
+        double acc = s[c], z = zi[c], m_l = -INFINITY, m_e = -INFINITY;
+        int nan_l = 0, nan_e = 0;
+        for (int64_t i = 0; i < n; i++) {
+            double v = xc[i];
+            double x2 = isfinite(v) ? v * v : 0.0;
+            double old;
+            if (i < nw) {
+                old = tc[i];
+            } else {
+                double w = xc[i - nw];
+                old = isfinite(w) ? w * w : 0.0;
+            }
+            acc = acc + (x2 - old);
+            double y = z + b0 * x2;
+            z = 0.0 * x2 - a1 * y;
+            if (!ok || ok[i]) {
+                double ml = (acc > 0.0 || isnan(acc) ? acc : 0.0) / (double)nw;
+                double me = (y > 0.0 || isnan(y)) ? y : 0.0;
+                if (isnan(ml)) nan_l = 1; else if (ml > m_l) m_l = ml;
+                if (isnan(me)) nan_e = 1; else if (me > m_e) m_e = me;
+            }
+        }
+        lin[c] = nan_l ? NAN : m_l;
+        ex[c] = nan_e ? NAN : m_e;
+        s[c] = acc;
+        zi[c] = z;
+        if (n >= nw) {
+            for (int64_t j = 0; j < nw; j++) { double w = xc[n - nw + j]; tc[j] = isfinite(w) ? w * w : 0.0; }
+        } else {
+            memmove(tc, tc + n, (size_t)(nw - n) * sizeof(double));
+            for (int64_t j = 0; j < n; j++) { double w = xc[j]; tc[nw - n + j] = isfinite(w) ? w * w : 0.0; }
+        }
+    }
+    return n_ok;
+}
+
+/* x (ch, m) -> out (k, ch, n): segment j = x[:, starts[j] : starts[j] + n], mean removed per channel,
+ * times win; good[j] = 0 when the segment holds a NaN or inf. */
+void ck_prepare_segments(const double *x, int64_t ch, int64_t m, const int64_t *starts, int64_t k, int64_t n,
+                         const double *win, double *out, uint8_t *good) {
+    for (int64_t j = 0; j < k; j++) {
+        good[j] = 1;
+        for (int64_t a = 0; a < ch; a++) {
+            const double *xs = x + a * m + starts[j];
+            double tot = 0.0;
+            for (int64_t i = 0; i < n; i++) tot += xs[i];
+            if (!isfinite(tot)) good[j] = 0;
+            double mean = tot / (double)n;
+            double *o = out + (j * ch + a) * n;
+            for (int64_t i = 0; i < n; i++) o[i] = (xs[i] - mean) * win[i];
+        }
+    }
+}
+
+/* acc (ch, nf) += |spec[j, a, f]|^2 * scale for every good segment j in order (interior bins doubled;
+ * the Nyquist bin of an even n is not); spec complex128 (k, ch, nf) as (re, im) pairs. Returns the
+ * number of segments added. */
+int64_t ck_add_periodograms(double *acc, int64_t ch, int64_t nf, const double *spec, int64_t k, const uint8_t *good,
+                            double scale, int64_t n) {
+    int64_t last = (n % 2 == 0) ? nf - 1 : nf, cnt = 0;
+    for (int64_t j = 0; j < k; j++) {
+        if (!good[j]) continue;
+        cnt++;
+        for (int64_t a = 0; a < ch; a++) {
+            const double *z = spec + 2 * (j * ch + a) * nf;
+            double *ac = acc + a * nf;
+            for (int64_t f = 0; f < nf; f++) {
+                double re = z[2 * f], im = z[2 * f + 1];
+                double p = (re * re + im * im) * scale;
+                if (f > 0 && f < last) p *= 2.0;
+                ac[f] += p;
+            }
+        }
+    }
+    return cnt;
+}
+
+/* An importable (empty) module, so that the package's build and import machinery finds the library. */
+static struct PyModuleDef native_module = {PyModuleDef_HEAD_INIT, "_native",
+                                           "C kernels loaded with ctypes (comfort_nodes.native)", -1, NULL};
+
+PyMODINIT_FUNC PyInit__native(void) { return PyModule_Create(&native_module); }
