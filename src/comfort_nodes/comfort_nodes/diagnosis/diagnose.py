@@ -73,8 +73,10 @@ class Diagnosis:
         named = self.identified
         if named and self.combination is None and self.alternative and self.alternative not in named:
             named = named + [self.alternative]  # the other explanation of the same rigid-mode gap
-        elif named and self.pair is not None and self.combination is None:
-            named = named + [k for k in self.pair.key.split("+") if k not in named]  # the runner-up, not named
+        elif named and self.pair is not None and self.combination is None and self.pair_rule.get("beyond_tolerance", True):
+            # the runner-up, not named; a runner-up whose fit is an ordinary model-tolerance rescaling is no
+            # effect, and the conditional ranking below (tolerance-weighted) orders the second place instead
+            named = named + [k for k in self.pair.key.split("+") if k not in named]
         return named + [c.key for c in self.candidates if c.key not in named]
 
     @property
