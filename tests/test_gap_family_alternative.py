@@ -57,3 +57,20 @@ def test_payload_first_keeps_the_share_rule() -> None:
     res[1] = _res("suspension", 0.2, {"k_scale": 0.7, "c_scale": 0.7})
     assert family_alternative(res, _family(0.7, 0.7)) is None  # 0.2 < 0.24
     assert family_alternative([_res("wheel_flat", 0.5, {"depth_m": 2e-3})]) is None
+
+
+def test_within_tolerance_runner_up_is_not_ranked_second() -> None:
+    """Diagnosis.ranking: the pair tried but not named takes the second place only when its second is
+    beyond model tolerance; a within-tolerance rescaling (suspension k x1.0, c x1.25 after a conicity fit,
+    dev seed 7 case 10) leaves the second place to the tolerance-weighted conditional order."""
+    from comfort_nodes.diagnosis.diagnose import Diagnosis
+
+    d = object.__new__(Diagnosis)
+    d.candidates = [_res("conicity", 0.5, {"scale": 0.3}), _res("track_stiffness", 0.1, {"scale": 0.2}),
+                    _res("suspension", 0.2, {"k_scale": 1.0, "c_scale": 1.25})]
+    d.combination, d.alternative = None, None
+    d.pair = _res("conicity+suspension", 0.6, {})
+    d.pair_rule = {"beyond_tolerance": False, "named": False}
+    assert d.ranking[:2] == ["conicity", "track_stiffness"]
+    d.pair_rule = {"beyond_tolerance": True, "named": False}  # e.g. rejected on a held-out part only
+    assert d.ranking[:2] == ["conicity", "suspension"]
