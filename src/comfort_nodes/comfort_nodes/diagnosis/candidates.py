@@ -14,7 +14,7 @@ import numpy as np
 from scipy import ndimage, signal, stats
 
 from .backend import Backend
-from .fit import G, Objective, apply_sensor_edits, fit_additive, search_log
+from .fit import G, LineObjective, Objective, apply_sensor_edits, fit_additive, search_log
 from .localise import Spectra, spectra
 from .recording import Recording
 from .signatures import (
@@ -49,7 +49,7 @@ class FitResult:
     distance_db: float
     sim: Recording
     n_sims: int = 0
-    reduction: float | None = None  # set when the candidate's shrink is not the spectral one (DC evidence)
+    reduction: float | None = None  # set when the shrink is not the band one (DC evidence; wheel-order lines)
 
 
 class Context:
@@ -72,12 +72,21 @@ class Context:
         self.r_wheel = backend.wheel_radius_m
         self.positions = [p for p in self.sp_m.psd if p in self.sp_b.psd]
         self._om: tuple[OrderSpectrum, OrderSpectrum] | None = None
+        self._lines: LineObjective | None = None
         self.mf, self.bf = mf, bf
 
     def orders(self) -> tuple[OrderSpectrum, OrderSpectrum]:
         if self._om is None:
             self._om = (order_spectrum(self.mf, self.r_wheel), order_spectrum(self.bf, self.r_wheel))
         return self._om
+
+    @property
+    def lines(self) -> LineObjective:
+        """The wheel-order line objective of this baseline (fitting part, every position)."""
+        if self._lines is None:
+            om, ob = self.orders()
+            self._lines = LineObjective(om, ob, self.fit_mask, self.positions, self.max_order, self.r_wheel)
+        return self._lines
 
     def simulate(self, edits: dict) -> Recording:
         allp = {**self.base_edits, **edits}
@@ -217,7 +226,32 @@ class FlexibleModes(Candidate):
         return best
 
 
-class WheelPolygon(Candidate):
+class WheelFixed(Candidate):
+    """A wheel defect, seen by its wheel-order lines (:class:`fit.LineObjective`) more than by the band
+    levels: when the measured order spectrum has a line the model lacks (``ctx.lines.seen``), the
+    amplitude is fitted on the line objective and the shrink credited is the larger of the band and the
+    line objective's (each is what the effect is seen by in its own units); otherwise the band fit."""
+
+    def _line_fit(self, ctx: Context, unit: dict, scale_key: str, unit_value: float, power: float = 2.0) -> FitResult:
+        lo = ctx.lines
+        if not lo.seen:
+            return self._additive(ctx, unit, scale_key, unit_value, power)
+        alpha = lo.fit_additive(ctx.simulate(unit))
+        params = dict(unit[self.key])
+        params[scale_key] = unit_value * alpha ** (1.0 / power)
+        if alpha <= 0:
+            return FitResult(self.key, params, ctx.d0, ctx.base, 1, reduction=0.0)
+        return self._result(ctx, params, 2)
+
+    def _result(self, ctx: Context, params: dict, n_sims: int) -> FitResult:
+        sim = ctx.simulate({self.key: params})
+        d = ctx.obj(sim)
+        band = (ctx.d0 - d) / ctx.d0 if ctx.d0 > 0 else 0.0
+        red = max(band, ctx.lines.reduction(sim)) if ctx.lines.seen else None
+        return FitResult(self.key, params, d, sim, n_sims, reduction=red)
+
+
+class WheelPolygon(WheelFixed):
     key, title, kind = "wheel_polygon", "polygonised wheel", "wheel-fixed"
 
     def evidence(self, ctx: Context) -> Evidence:
@@ -246,10 +280,10 @@ class WheelPolygon(Candidate):
 
     def fit(self, ctx: Context, ev: Evidence) -> FitResult:
         unit = {self.key: {"wheelset": ev.init["wheelset"], "order": ev.init["order"], "amplitude_m": 1e-4}}
-        return self._additive(ctx, unit, "amplitude_m", 1e-4)
+        return self._line_fit(ctx, unit, "amplitude_m", 1e-4)
 
 
-class WheelFlat(Candidate):
+class WheelFlat(WheelFixed):
     key, title, kind = "wheel_flat", "wheel flat (impacts once per revolution)", "wheel-fixed"
 
     def evidence(self, ctx: Context) -> Evidence:
@@ -283,11 +317,10 @@ class WheelFlat(Candidate):
         d_unit = 1e-3
         unit = {self.key: {"wheelset": ev.init["wheelset"], "depth_m": d_unit,
                            "length_m": float(np.sqrt(8 * ctx.r_wheel * d_unit))}}
-        res = self._additive(ctx, unit, "depth_m", d_unit, power=3.0)  # impulse area ∝ d·l ∝ d^1.5
+        res = self._line_fit(ctx, unit, "depth_m", d_unit, power=3.0)  # impulse area ∝ d·l ∝ d^1.5
         res.params["length_m"] = float(np.sqrt(8 * ctx.r_wheel * res.params["depth_m"]))
-        if res.params["depth_m"] != d_unit and res.distance_db < ctx.d0:
-            res.sim = ctx.simulate({self.key: res.params})
-            res.distance_db = ctx.obj(res.sim)
+        if res.params["depth_m"] != d_unit and res.sim is not ctx.base:  # the length goes with the depth
+            res = self._result(ctx, res.params, res.n_sims + 1)
         return res
 
 

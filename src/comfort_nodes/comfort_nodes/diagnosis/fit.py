@@ -15,6 +15,7 @@ from scipy import optimize, signal
 
 from .localise import Spectra, band_powers, spectra, third_octave_bands
 from .recording import Recording
+from .signatures import OrderSpectrum, order_lines, order_spectrum, wheel_order_prominence
 
 G = 9.80665
 
@@ -47,6 +48,58 @@ class Objective:
 
     def sim_spectra(self, sim: Recording) -> Spectra:
         return spectra(sim.select(self.mask))
+
+
+LINE_MIN_DB = 6.0  # a measured line must stand out 6 dB more than in the model (the polygon signature's threshold)
+LINE_HALF_WIDTH = 0.06  # orders: the Hann main lobe (±2 bins of 1/48 order) of the 48-revolution order segments
+
+
+class LineObjective:
+    """Wheel-order line distance of a simulated run against the measured one on a sample mask (issue 7,
+    session 8): what a wheel-fixed source is seen by. A polygon of order N is one line at
+    f = N·v/(2·pi·r) (seed 004 eq. 3.16-3.17), in one of the ~25 one-third-octave bands of
+    :class:`Objective`, so the band distance hardly moves when it is added; a flat is a comb of lines.
+
+    Table m[N-1, j] = prominence (dB) of integer order N over its own ±1-order neighbourhood in the
+    measured order spectrum minus the same in the simulated one (:func:`signatures.wheel_order_prominence`,
+    line ±LINE_HALF_WIDTH orders), orders 1..max_order, every position, vertical axis; a rescaling of the
+    transmission (suspension, payload, track, sensor floor) moves a line and its background alike and
+    leaves m at ~0. Distance = RMS of m over the *whole* table (as the band distance is over all bands),
+    so an effect is credited with the share of the line mismatch it removes, and a chance bin a few dB
+    high among the 40-100 entries is a small share of it. ``seen``: the largest entry of the baseline's
+    table exceeds LINE_MIN_DB; when it does not, there is no line to explain and the objective does
+    not count."""
+
+    def __init__(self, om: OrderSpectrum, ob: OrderSpectrum, mask: np.ndarray, positions: list[str],
+                 max_order: int, wheel_radius_m: float) -> None:
+        self.om, self.ob, self.mask = om, ob, mask
+        self.positions, self.max_order, self.r = list(positions), int(max_order), float(wheel_radius_m)
+        self.m0 = self.mismatch(ob) if self.max_order >= 1 else np.zeros((0, len(self.positions)))
+        self.d0 = float(np.sqrt(np.mean(self.m0**2))) if self.m0.size else 0.0
+        self.seen = bool(self.m0.size) and float(np.max(self.m0)) > LINE_MIN_DB
+
+    def mismatch(self, os_: OrderSpectrum) -> np.ndarray:
+        return wheel_order_prominence(self.om, os_, self.positions, self.max_order, LINE_HALF_WIDTH)
+
+    def orders(self, sim: Recording) -> OrderSpectrum:
+        return order_spectrum(sim.select(self.mask), self.r)
+
+    def __call__(self, sim: Recording) -> float:
+        return float(np.sqrt(np.mean(self.mismatch(self.orders(sim)) ** 2)))
+
+    def reduction(self, sim: Recording) -> float:
+        """1 - distance(sim) / distance(baseline)."""
+        return float(1 - self(sim) / self.d0) if self.d0 > 0 else 0.0
+
+    def fit_additive(self, unit: Recording) -> float:
+        """alpha >= 0 of an effect whose line power adds as alpha·(unit - baseline) (uncorrelated powers add)
+        minimising the line distance, the neighbourhoods taken as the baseline's (the effect adds lines,
+        not the floor between them): the target line power is the baseline's raised by m, so that
+        10·log10(target / (line_b + alpha·Δ)) is the mismatch left (:func:`fit_additive`)."""
+        lb, _ = order_lines(self.ob, self.positions, self.max_order, LINE_HALF_WIDTH)
+        lu, _ = order_lines(self.orders(unit), self.positions, self.max_order, LINE_HALF_WIDTH)
+        alpha, _ = fit_additive(lb * 10 ** (self.m0 / 10), lb, np.maximum(lu - lb, 0.0))
+        return alpha
 
 
 def fit_additive(pm: np.ndarray, p0: np.ndarray, p1: np.ndarray, alpha_max: float = 1e6) -> tuple[float, float]:
