@@ -15,7 +15,7 @@ from scipy import optimize, signal
 
 from .localise import Spectra, band_powers, spectra, third_octave_bands
 from .recording import Recording
-from .signatures import OrderSpectrum, order_lines, order_spectrum, wheel_order_prominence
+from .signatures import OrderSpectrum, order_lines, order_spectrum, wheel_order_prominence, wheel_orders
 
 G = 9.80665
 
@@ -66,9 +66,16 @@ class LineObjective:
     transmission (suspension, payload, track, sensor floor) moves a line and its background alike and
     leaves m at ~0. Distance = RMS of m over the *whole* table (as the band distance is over all bands),
     so an effect is credited with the share of the line mismatch it removes, and a chance bin a few dB
-    high among the 40-100 entries is a small share of it. ``seen``: the largest entry of the baseline's
-    table exceeds LINE_MIN_DB; when it does not, there is no line to explain and the objective does
-    not count."""
+    high among the 40-100 entries is a small share of it.
+
+    ``seen``: some order and position whose line both stands out of its neighbourhood (m) and carries
+    more power than the model's (:func:`signatures.wheel_orders`, ±0.12 orders) by more than LINE_MIN_DB;
+    when none does, there is no line to explain and the objective does not count. Both, because a
+    wheel-fixed source *adds* power at its line (uncorrelated powers add) and its neighbourhood stays,
+    whereas a broadband transmission change raises every order's power alike (no prominence) and a
+    resonance of the vehicle that the model places a little off a wheel order moves power onto the line
+    rather than adding it (seed 5 case 28, dev: the truth's bending mode at 9.6 Hz = order 1.00 at
+    27.7 m/s, the model's at 10.5 Hz: prominence +9 to +11 dB, power excess +4 to +5 dB)."""
 
     def __init__(self, om: OrderSpectrum, ob: OrderSpectrum, mask: np.ndarray, positions: list[str],
                  max_order: int, wheel_radius_m: float) -> None:
@@ -76,7 +83,8 @@ class LineObjective:
         self.positions, self.max_order, self.r = list(positions), int(max_order), float(wheel_radius_m)
         self.m0 = self.mismatch(ob) if self.max_order >= 1 else np.zeros((0, len(self.positions)))
         self.d0 = float(np.sqrt(np.mean(self.m0**2))) if self.m0.size else 0.0
-        self.seen = bool(self.m0.size) and float(np.max(self.m0)) > LINE_MIN_DB
+        excess = wheel_orders(om, ob, self.positions, self.max_order) if self.m0.size else self.m0
+        self.seen = bool(self.m0.size) and float(np.max(np.minimum(self.m0, excess))) > LINE_MIN_DB
 
     def mismatch(self, os_: OrderSpectrum) -> np.ndarray:
         return wheel_order_prominence(self.om, os_, self.positions, self.max_order, LINE_HALF_WIDTH)
