@@ -5,8 +5,8 @@ Oracles, none computed by the code under test: (1) powers of uncorrelated contri
 sinusoid of amplitude A over the same background as a unit sinusoid A_u raises the line power by
 (A/A_u)² times as much (the fitted alpha); (2) two independent realisations of the same broadband
 process have no line, whatever their estimation noise; (3) the constructed truth of the reference
-model: the hidden polygon (order, wheelset) put in by the test, and its share of the band-level
-distance computed by simulating the user's model with the true polygon added.
+model (the blind benchmark's case generator, dev seed 5): the hidden effect and its parameters, and its
+share of the band-level distance, from simulating the user's model with the true effect added.
 Synthetic fixtures as in test_gap_signatures.py (band-limited noise, lines).
 """
 
@@ -14,13 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_gap_signatures import FS, R0, T, V, X, _Backend, _base  # the shared synthetic fixtures
+from test_gap_signatures import R0, T, V, X, _Backend, _base  # the shared synthetic fixtures
 
-from comfort_nodes.diagnosis import surrogate as sg
-from comfort_nodes.diagnosis.backend import SurrogateBackend
+from comfort_nodes.diagnosis import benchmark as bm
 from comfort_nodes.diagnosis.candidates import Context
-from comfort_nodes.diagnosis.diagnose import diagnose
-from comfort_nodes.diagnosis.fit import LINE_MIN_DB, Objective
+from comfort_nodes.diagnosis.fit import LINE_MIN_DB
 from comfort_nodes.diagnosis.holdout import split_mask
 from comfort_nodes.diagnosis.recording import Recording
 
@@ -72,28 +70,31 @@ def test_no_line_is_not_seen() -> None:
 
 
 # ------------------------------------------------------------------ the reference model, constructed truth
-def _runs(polygon: dict | None, speed: float, seed: int) -> tuple[Recording, sg.SurrogateScenario, sg.SurrogateScenario]:
-    """'measured' run of the reference model with every vehicle parameter off by up to ±15 % (model-form
-    noise, as in the blind benchmark), ±4 % speed variation and, when given, a hidden polygon; the user's
-    scenario is the nominal model."""
-    rng = np.random.default_rng(seed)
-    user = sg.SurrogateScenario(track_seed=int(rng.integers(1, 10**6)), route_length_m=3000.0)
-    truth = user.copy()
-    for name in sg.PERTURBABLE:
-        setattr(truth.vehicle, name, getattr(truth.vehicle, name) * float(rng.uniform(0.85, 1.15)))
-    if polygon:
-        truth.effects.polygons = [polygon]
-    t = np.arange(0, 40.0, 1 / FS)
-    v = speed * (1 + 0.04 * np.sin(2 * np.pi * t / 41.0))
-    return sg.simulate(truth, t, v, 600.0, noise_seed=seed, name="measured"), user, truth
+def test_polygon_with_a_tiny_band_share_ranks_first() -> None:
+    """Dev seed 5, case 35 of the blind benchmark's generator: an order-7 polygon of 0.11 mm on wheelset 3
+    (rear bogie) at 25.7 m/s (f = 7·v/(2·pi·r0) = 62 Hz) under ±15 % model-form noise. Added with its true
+    parameters it removes 1.4 % of the band-level distance (the benchmark's oracle share; asserted < 3 %
+    so the case stays the one the band objective cannot see), and before session 8 a payload x0.88 fit
+    ranked first. Its line stands 16 dB out of its neighbourhood over the rear bogie: ranked first, the
+    order exact, a wheelset of the rear bogie."""
+    case = bm.make_case(35, 5)
+    assert case.hidden["wheel_polygon"]["order"] == 7 and len(case.hidden) == 1
+    r = bm.run_case(case, 5, keep=True)
+    assert r.oracle_share["wheel_polygon"] < 0.03
+    assert r.ranking[0] == "wheel_polygon", r.ranking
+    assert r.diagnosis is not None
+    best = r.diagnosis.candidates[0]
+    assert best.params["order"] == 7 and best.params["wheelset"] in (2, 3)
 
 
-def _band_share(meas: Recording, user: sg.SurrogateScenario, truth: sg.SurrogateScenario) -> float:
-    """Share of the band-level distance (fitting part) that the hidden effects with their true parameters
-    remove from the user's model: (D_user - D_user+true effects) / D_user."""
-    obj = Objective(meas, split_mask(meas))
-    x0 = float(meas.chainage_m[0])
-    oracle = user.copy()
-    oracle.effects = truth.effects
-    d_user = obj(SurrogateBackend(user).simulate({}, meas.t_s, meas.speed_mps, x0))
-    return float(1 - obj(SurrogateBackend(oracle).simulate({}, meas.t_s, meas.speed_mps, x0)) / d_user)
+def test_mode_just_off_a_wheel_order_is_no_polygon() -> None:
+    """Dev seed 5, case 28: a piezo high-pass alone; the truth's bending mode (model-form noise) sits at
+    9.6 Hz = wheel order 1.00 at 27.7 m/s and the model's at 10.5 Hz, so order 1 stands 9-11 dB more out
+    of its neighbourhood than in the model at every position, with only 4-5 dB more power: power moved
+    onto the line, none added. The line objective must not count (polygon ranked second with it),
+    the high-pass first."""
+    case = bm.make_case(28, 5)
+    assert set(case.hidden) == {"sensor_highpass"}
+    r = bm.run_case(case, 5)
+    assert r.ranking[0] == "sensor_highpass"
+    assert "wheel_polygon" not in r.ranking[:2], r.ranking

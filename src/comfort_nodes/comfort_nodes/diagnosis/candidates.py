@@ -49,7 +49,7 @@ class FitResult:
     distance_db: float
     sim: Recording
     n_sims: int = 0
-    reduction: float | None = None  # set when the shrink is not the band one (DC evidence; wheel-order lines)
+    reduction: float | None = None  # set when the candidate's shrink is not the spectral one (DC evidence)
 
 
 class Context:
@@ -229,8 +229,9 @@ class FlexibleModes(Candidate):
 class WheelFixed(Candidate):
     """A wheel defect, seen by its wheel-order lines (:class:`fit.LineObjective`) more than by the band
     levels: when the measured order spectrum has a line the model lacks (``ctx.lines.seen``), the
-    amplitude is fitted on the line objective and the shrink credited is the larger of the band and the
-    line objective's (each is what the effect is seen by in its own units); otherwise the band fit."""
+    amplitude is fitted on the line objective, otherwise on the band levels. (The shrink it is credited
+    with is decided in :func:`diagnose.line_credit`, against what the other candidates explain of the
+    same lines.)"""
 
     def _line_fit(self, ctx: Context, unit: dict, scale_key: str, unit_value: float, power: float = 2.0) -> FitResult:
         lo = ctx.lines
@@ -240,15 +241,9 @@ class WheelFixed(Candidate):
         params = dict(unit[self.key])
         params[scale_key] = unit_value * alpha ** (1.0 / power)
         if alpha <= 0:
-            return FitResult(self.key, params, ctx.d0, ctx.base, 1, reduction=0.0)
-        return self._result(ctx, params, 2)
-
-    def _result(self, ctx: Context, params: dict, n_sims: int) -> FitResult:
+            return FitResult(self.key, params, ctx.d0, ctx.base, 1)
         sim = ctx.simulate({self.key: params})
-        d = ctx.obj(sim)
-        band = (ctx.d0 - d) / ctx.d0 if ctx.d0 > 0 else 0.0
-        red = max(band, ctx.lines.reduction(sim)) if ctx.lines.seen else None
-        return FitResult(self.key, params, d, sim, n_sims, reduction=red)
+        return FitResult(self.key, params, ctx.obj(sim), sim, 2)
 
 
 class WheelPolygon(WheelFixed):
@@ -320,7 +315,8 @@ class WheelFlat(WheelFixed):
         res = self._line_fit(ctx, unit, "depth_m", d_unit, power=3.0)  # impulse area ∝ d·l ∝ d^1.5
         res.params["length_m"] = float(np.sqrt(8 * ctx.r_wheel * res.params["depth_m"]))
         if res.params["depth_m"] != d_unit and res.sim is not ctx.base:  # the length goes with the depth
-            res = self._result(ctx, res.params, res.n_sims + 1)
+            res.sim = ctx.simulate({self.key: res.params})
+            res.distance_db = ctx.obj(res.sim)
         return res
 
 

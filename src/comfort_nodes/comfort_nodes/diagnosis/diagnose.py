@@ -15,6 +15,7 @@ import numpy as np
 from .align import Alignment, find_offset
 from .backend import Backend
 from .candidates import BY_KEY, LIBRARY, Context, bending_shift
+from .fit import LineObjective
 from .holdout import CheckRun, held_out, prepare_check, split_mask
 from .localise import BandGap, EventGap, SectionGap, band_gap, event_gap, section_gap, spectra
 from .recording import Recording
@@ -280,6 +281,15 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
         results.append(CandidateResult(cand.key, cand.title, cand.kind, round(ev.score, 4), ev.for_, ev.against,
                                        _clean(fr.params), ctx.d0, fr.distance_db, red, _score(red, ev.score) * tol,
                                        fr.sim))
+    credit = line_credit(ctx.lines, {r.key: r.fit_reduction for r in results},
+                         {r.key: r.sim for r in results if r.sim is not None and r.params})
+    for r in results:
+        if credit[r.key] != r.fit_reduction:
+            r.evidence_for.append(f"wheel-order lines: credited {100 * credit[r.key]:.0f} % of the line mismatch no "
+                                  f"other candidate explains (band levels: {100 * r.fit_reduction:.0f} %)")
+            r.fit_reduction = credit[r.key]
+            r.score = _score(credit[r.key], r.signature_score) * tolerance_factor(r.key, r.params, param_tolerance,
+                                                                                   floor, mode_hz)
     family = _apply_family(ctx, {r.key: r for r in results}, mode_hz is not None)
     track1 = _apply_track_family(ctx, {r.key: r for r in results}, floor, mode_hz, param_tolerance)
     results.sort(key=lambda r: -r.score)
@@ -305,6 +315,9 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
             fr = cand.fit(ctx2, ev)
             red2 = fr.reduction if fr.reduction is not None else ((ctx2.d0 - fr.distance_db) / ctx2.d0 if ctx2.d0 > 0 else 0.0)
             stage2.append((r, ev, fr, float(red2)))
+        credit2 = line_credit(ctx2.lines, {r.key: red2 for r, _, _, red2 in stage2},
+                              {r.key: fr.sim for r, _, fr, _ in stage2 if fr.params})
+        stage2 = [(r, ev, fr, credit2[r.key]) for r, ev, fr, _ in stage2]
         fam = {r.key: (fr, red2, ev) for r, ev, fr, red2 in stage2 if r.key in FAMILY}
         fac2 = {"payload": 1.0, "suspension": 1.0}
         fam_red = 0.0
@@ -361,6 +374,30 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
                      getattr(backend, "name", "backend"), getattr(backend, "n_sims", 0) - n0, backend.wheel_radius_m,
                      runner_up, pair, rule, family_alternative(results, family) if combo is None else None,
                      {"stage1": family, "stage2": family2, "track_stage1": track1, "track_stage2": track2})
+
+
+WHEEL_FIXED = ("wheel_polygon", "wheel_flat")
+
+
+def line_credit(lines: LineObjective, band: dict[str, float], sims: dict[str, Recording]) -> dict[str, float]:
+    """Shrink credited to each candidate: its band-level one (``band``), and for a wheel defect, when the
+    measured order spectrum has a line the model lacks (``lines.seen``), the larger of that and the share
+    of the wheel-order line distance (:class:`fit.LineObjective`) that it removes *beyond* what the best
+    of the other fitted candidates (``sims``) removes of it.
+
+    A polygon or a flat is one line or a comb in one or a few of the ~25 bands: the band distance hardly
+    moves with it (seed 8888: oracle shares -1.5 to 2.7 % for five polygons ranked behind rescalings),
+    the line table is what sees it. But a vehicle-fixed source can put a line at a wheel order too: a
+    bending mode missing from the model, at a frequency that is an integer order at this speed
+    (f·2·pi·r/v = N), raises the same entry; the fitted mode then explains that line (at the centre and
+    the ends, where its antinodes are) as well as or better than a polygon on one wheelset (strongest
+    over its own bogie), and the line is no evidence for the wheel. Rescalings of the transmission move a
+    line and its neighbourhood alike and explain ~0 of it."""
+    if not lines.seen:
+        return dict(band)
+    red = {k: lines.reduction(s) for k, s in sims.items()}
+    other = max([0.0, *[v for k, v in red.items() if k not in WHEEL_FIXED]])
+    return {k: max(b, red[k] - other) if k in WHEEL_FIXED and k in red else b for k, b in band.items()}
 
 
 def _apply_family(ctx: Context, by_key: dict[str, CandidateResult], bending_informative: bool) -> dict:

@@ -64,9 +64,13 @@ class LineObjective:
     measured order spectrum minus the same in the simulated one (:func:`signatures.wheel_order_prominence`,
     line ±LINE_HALF_WIDTH orders), orders 1..max_order, every position, vertical axis; a rescaling of the
     transmission (suspension, payload, track, sensor floor) moves a line and its background alike and
-    leaves m at ~0. Distance = RMS of m over the *whole* table (as the band distance is over all bands),
-    so an effect is credited with the share of the line mismatch it removes, and a chance bin a few dB
-    high among the 40-100 entries is a small share of it.
+    leaves m at ~0. Distance = RMS over the *whole* table (as the band distance is over all bands), so an
+    effect is credited with the share of the line mismatch it removes, and a chance bin a few dB high
+    among the 40-100 entries is a small share of it; of the mismatch: m where the measured line stands
+    out more than the model's (m0 > 0 at the baseline), and where it does not (m0 <= 0) only a further
+    deficit, min(m - m0, 0): a line the model has and the measurement lacks (its own resonance placed on
+    a wheel order, seed 7 case 21, dev: bending mode at order 1, m0 -5 to -14 dB) is no line an added
+    source could explain, while a source putting a line where the measurement has none is penalised.
 
     ``seen``: some order and position whose line both stands out of its neighbourhood (m) and carries
     more power than the model's (:func:`signatures.wheel_orders`, ±0.12 orders) by more than LINE_MIN_DB;
@@ -82,7 +86,7 @@ class LineObjective:
         self.om, self.ob, self.mask = om, ob, mask
         self.positions, self.max_order, self.r = list(positions), int(max_order), float(wheel_radius_m)
         self.m0 = self.mismatch(ob) if self.max_order >= 1 else np.zeros((0, len(self.positions)))
-        self.d0 = float(np.sqrt(np.mean(self.m0**2))) if self.m0.size else 0.0
+        self.d0 = self.distance(self.m0)
         excess = wheel_orders(om, ob, self.positions, self.max_order) if self.m0.size else self.m0
         self.seen = bool(self.m0.size) and float(np.max(np.minimum(self.m0, excess))) > LINE_MIN_DB
 
@@ -92,8 +96,15 @@ class LineObjective:
     def orders(self, sim: Recording) -> OrderSpectrum:
         return order_spectrum(sim.select(self.mask), self.r)
 
+    def distance(self, m: np.ndarray) -> float:
+        """RMS (dB) of the mismatch table ``m`` as counted against the baseline's m0 (see the class)."""
+        if not m.size:
+            return 0.0
+        r = np.where(self.m0 > 0, m, np.minimum(m - self.m0, 0.0))
+        return float(np.sqrt(np.mean(r**2)))
+
     def __call__(self, sim: Recording) -> float:
-        return float(np.sqrt(np.mean(self.mismatch(self.orders(sim)) ** 2)))
+        return self.distance(self.mismatch(self.orders(sim)))
 
     def reduction(self, sim: Recording) -> float:
         """1 - distance(sim) / distance(baseline)."""
