@@ -98,3 +98,16 @@ def test_mode_just_off_a_wheel_order_is_no_polygon() -> None:
     r = bm.run_case(case, 5)
     assert r.ranking[0] == "sensor_highpass"
     assert "wheel_polygon" not in r.ranking[:2], r.ranking
+
+
+def test_missing_mode_on_a_wheel_order_is_the_mode() -> None:
+    """Dev seed 7, case 33: a bending mode missing from the model (10.44 Hz, zeta 0.037) at 28.9 m/s,
+    i.e. on wheel order 2·pi·r0·f/v = 1.04: order 1 stands out 14 dB more than in the model, with as much
+    more power, so the line objective counts. The fitted mode explains that line at the centre and the
+    ends (its antinodes) better than a polygon on one wheelset; the polygon is credited only what the
+    mode does not explain (diagnose.line_credit), and the mode ranks first (with the line credited in
+    full the polygon ranked first)."""
+    case = bm.make_case(33, 7)
+    assert set(case.hidden) == {"flexible_modes"}
+    r = bm.run_case(case, 7)
+    assert r.ranking[0] == "flexible_modes", r.ranking
