@@ -111,12 +111,13 @@ class LineObjective:
         return float(1 - self(sim) / self.d0) if self.d0 > 0 else 0.0
 
     def fit_additive(self, unit: Recording) -> float:
-        """alpha >= 0 of an effect whose line power adds as alpha·(unit - baseline) (uncorrelated powers add)
-        minimising the line distance, the neighbourhoods taken as the baseline's (the effect adds lines,
-        not the floor between them): the target line power is the baseline's raised by m, so that
-        10·log10(target / (line_b + alpha·Δ)) is the mismatch left (:func:`fit_additive`)."""
-        lb, _ = order_lines(self.ob, self.positions, self.max_order, LINE_HALF_WIDTH)
-        lu, _ = order_lines(self.orders(unit), self.positions, self.max_order, LINE_HALF_WIDTH)
+        """alpha >= 0 of an effect whose line power adds as alpha·(unit - baseline) (uncorrelated powers add),
+        minimising the RMS of the (signed) mismatch left over the table, the neighbourhoods taken as the
+        baseline's (the effect adds lines, not the floor between them): the target line power is the
+        baseline's raised by m0, so that 10·log10(target / (line_b + alpha·Δ)) is the mismatch left
+        (:func:`fit_additive`; entries the effect does not touch are constants)."""
+        lb = order_lines(self.ob, self.positions, self.max_order, LINE_HALF_WIDTH)
+        lu = order_lines(self.orders(unit), self.positions, self.max_order, LINE_HALF_WIDTH)
         alpha, _ = fit_additive(lb * 10 ** (self.m0 / 10), lb, np.maximum(lu - lb, 0.0))
         return alpha
 

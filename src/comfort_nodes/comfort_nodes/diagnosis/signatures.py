@@ -76,19 +76,15 @@ def line_prominence_db(om: OrderSpectrum, order: float, pos: str, axis: int = 2,
 
 
 def order_lines(os_: OrderSpectrum, positions: list[str], max_order: int, half_width: float = 0.06,
-                axis: int = 2) -> tuple[np.ndarray, np.ndarray]:
-    """(line, background), each (max_order, npos): the mean order-PSD within ±half_width orders of each
-    integer order N = 1..max_order and the median density of its surrounding ±1 order (outside
-    ±2·half_width), at each position; line / background is :func:`line_prominence_db` in linear units."""
+                axis: int = 2) -> np.ndarray:
+    """line[N-1, j] = mean order-PSD within ±half_width orders of integer order N = 1..max_order at
+    positions[j] (the numerator of :func:`line_prominence_db`)."""
     line = np.zeros((max_order, len(positions)))
-    bg = np.zeros_like(line)
     for i in range(max_order):
-        d = np.abs(os_.order - (i + 1))
-        sl, sb = d <= half_width, (d > 2 * half_width) & (d <= 1.0)
+        sel = np.abs(os_.order - (i + 1)) <= half_width
         for j, p in enumerate(positions):
-            line[i, j] = float(np.mean(os_.psd[p][sl, axis])) if np.any(sl) else 0.0
-            bg[i, j] = float(np.median(os_.psd[p][sb, axis])) if np.any(sb) else 0.0
-    return np.maximum(line, 1e-30), np.maximum(bg, 1e-30)
+            line[i, j] = float(np.mean(os_.psd[p][sel, axis])) if np.any(sel) else 0.0
+    return np.maximum(line, 1e-30)
 
 
 def wheel_orders(om: OrderSpectrum, os_: OrderSpectrum, positions: list[str], max_order: int) -> np.ndarray:
