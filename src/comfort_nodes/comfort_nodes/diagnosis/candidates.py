@@ -226,27 +226,7 @@ class FlexibleModes(Candidate):
         return best
 
 
-class WheelFixed(Candidate):
-    """A wheel defect, seen by its wheel-order lines (:class:`fit.LineObjective`) more than by the band
-    levels: when the measured order spectrum has a line the model lacks (``ctx.lines.seen``), the
-    amplitude is fitted on the line objective, otherwise on the band levels. (The shrink it is credited
-    with is decided in :func:`diagnose.line_credit`, against what the other candidates explain of the
-    same lines.)"""
-
-    def _line_fit(self, ctx: Context, unit: dict, scale_key: str, unit_value: float, power: float = 2.0) -> FitResult:
-        lo = ctx.lines
-        if not lo.seen:
-            return self._additive(ctx, unit, scale_key, unit_value, power)
-        alpha = lo.fit_additive(ctx.simulate(unit))
-        params = dict(unit[self.key])
-        params[scale_key] = unit_value * alpha ** (1.0 / power)
-        if alpha <= 0:
-            return FitResult(self.key, params, ctx.d0, ctx.base, 1)
-        sim = ctx.simulate({self.key: params})
-        return FitResult(self.key, params, ctx.obj(sim), sim, 2)
-
-
-class WheelPolygon(WheelFixed):
+class WheelPolygon(Candidate):
     key, title, kind = "wheel_polygon", "polygonised wheel", "wheel-fixed"
 
     def evidence(self, ctx: Context) -> Evidence:
@@ -274,11 +254,23 @@ class WheelPolygon(WheelFixed):
         return ev
 
     def fit(self, ctx: Context, ev: Evidence) -> FitResult:
+        """Amplitude: power fit of a unit polygon, on the wheel-order line table when the measured order
+        spectrum has a line the model lacks (``ctx.lines.seen``, :class:`fit.LineObjective`: one line in
+        one of the ~25 bands hardly moves the band distance), else on the band levels. (The shrink it is
+        credited with is decided in :func:`diagnose.line_credit`.)"""
         unit = {self.key: {"wheelset": ev.init["wheelset"], "order": ev.init["order"], "amplitude_m": 1e-4}}
-        return self._line_fit(ctx, unit, "amplitude_m", 1e-4)
+        lo = ctx.lines
+        if not lo.seen:
+            return self._additive(ctx, unit, "amplitude_m", 1e-4)
+        alpha = lo.fit_additive(ctx.simulate(unit))
+        params = dict(unit[self.key], amplitude_m=1e-4 * float(np.sqrt(alpha)))
+        if alpha <= 0:
+            return FitResult(self.key, params, ctx.d0, ctx.base, 1)
+        sim = ctx.simulate({self.key: params})
+        return FitResult(self.key, params, ctx.obj(sim), sim, 2)
 
 
-class WheelFlat(WheelFixed):
+class WheelFlat(Candidate):
     key, title, kind = "wheel_flat", "wheel flat (impacts once per revolution)", "wheel-fixed"
 
     def evidence(self, ctx: Context) -> Evidence:
@@ -312,9 +304,9 @@ class WheelFlat(WheelFixed):
         d_unit = 1e-3
         unit = {self.key: {"wheelset": ev.init["wheelset"], "depth_m": d_unit,
                            "length_m": float(np.sqrt(8 * ctx.r_wheel * d_unit))}}
-        res = self._line_fit(ctx, unit, "depth_m", d_unit, power=3.0)  # impulse area ∝ d·l ∝ d^1.5
+        res = self._additive(ctx, unit, "depth_m", d_unit, power=3.0)  # impulse area ∝ d·l ∝ d^1.5
         res.params["length_m"] = float(np.sqrt(8 * ctx.r_wheel * res.params["depth_m"]))
-        if res.params["depth_m"] != d_unit and res.sim is not ctx.base:  # the length goes with the depth
+        if res.params["depth_m"] != d_unit and res.distance_db < ctx.d0:
             res.sim = ctx.simulate({self.key: res.params})
             res.distance_db = ctx.obj(res.sim)
         return res
