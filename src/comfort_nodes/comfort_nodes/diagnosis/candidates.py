@@ -14,7 +14,7 @@ import numpy as np
 from scipy import ndimage, signal, stats
 
 from .backend import Backend
-from .fit import G, Objective, apply_sensor_edits, fit_additive, search_log
+from .fit import G, LineObjective, Objective, apply_sensor_edits, fit_additive, search_log
 from .localise import Spectra, spectra
 from .recording import Recording
 from .signatures import (
@@ -72,12 +72,21 @@ class Context:
         self.r_wheel = backend.wheel_radius_m
         self.positions = [p for p in self.sp_m.psd if p in self.sp_b.psd]
         self._om: tuple[OrderSpectrum, OrderSpectrum] | None = None
+        self._lines: LineObjective | None = None
         self.mf, self.bf = mf, bf
 
     def orders(self) -> tuple[OrderSpectrum, OrderSpectrum]:
         if self._om is None:
             self._om = (order_spectrum(self.mf, self.r_wheel), order_spectrum(self.bf, self.r_wheel))
         return self._om
+
+    @property
+    def lines(self) -> LineObjective:
+        """The wheel-order line objective of this baseline (fitting part, every position)."""
+        if self._lines is None:
+            om, ob = self.orders()
+            self._lines = LineObjective(om, ob, self.fit_mask, self.positions, self.max_order, self.r_wheel)
+        return self._lines
 
     def simulate(self, edits: dict) -> Recording:
         allp = {**self.base_edits, **edits}
@@ -245,8 +254,20 @@ class WheelPolygon(Candidate):
         return ev
 
     def fit(self, ctx: Context, ev: Evidence) -> FitResult:
+        """Amplitude: power fit of a unit polygon, on the wheel-order line table when the measured order
+        spectrum has a line the model lacks (``ctx.lines.seen``, :class:`fit.LineObjective`: one line in
+        one of the ~25 bands hardly moves the band distance), else on the band levels. (The shrink it is
+        credited with is decided in :func:`diagnose.line_credit`.)"""
         unit = {self.key: {"wheelset": ev.init["wheelset"], "order": ev.init["order"], "amplitude_m": 1e-4}}
-        return self._additive(ctx, unit, "amplitude_m", 1e-4)
+        lo = ctx.lines
+        if not lo.seen:
+            return self._additive(ctx, unit, "amplitude_m", 1e-4)
+        alpha = lo.fit_additive(ctx.simulate(unit))
+        params = dict(unit[self.key], amplitude_m=1e-4 * float(np.sqrt(alpha)))
+        if alpha <= 0:
+            return FitResult(self.key, params, ctx.d0, ctx.base, 1)
+        sim = ctx.simulate({self.key: params})
+        return FitResult(self.key, params, ctx.obj(sim), sim, 2)
 
 
 class WheelFlat(Candidate):

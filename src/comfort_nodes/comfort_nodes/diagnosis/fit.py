@@ -15,6 +15,7 @@ from scipy import optimize, signal
 
 from .localise import Spectra, band_powers, spectra, third_octave_bands
 from .recording import Recording
+from .signatures import OrderSpectrum, order_lines, order_spectrum, wheel_order_prominence, wheel_orders
 
 G = 9.80665
 
@@ -47,6 +48,78 @@ class Objective:
 
     def sim_spectra(self, sim: Recording) -> Spectra:
         return spectra(sim.select(self.mask))
+
+
+LINE_MIN_DB = 6.0  # a measured line must stand out 6 dB more than in the model (the polygon signature's threshold)
+LINE_HALF_WIDTH = 0.06  # orders: the Hann main lobe (±2 bins of 1/48 order) of the 48-revolution order segments
+
+
+class LineObjective:
+    """Wheel-order line distance of a simulated run against the measured one on a sample mask (issue 7,
+    session 8): what a wheel-fixed source is seen by. A polygon of order N is one line at
+    f = N·v/(2·pi·r) (seed 004 eq. 3.16-3.17), in one of the ~25 one-third-octave bands of
+    :class:`Objective`, so the band distance hardly moves when it is added; a flat is a comb of lines.
+
+    Table m[N-1, j] = prominence (dB) of integer order N over its own ±1-order neighbourhood in the
+    measured order spectrum minus the same in the simulated one (:func:`signatures.wheel_order_prominence`,
+    line ±LINE_HALF_WIDTH orders), orders 1..max_order, every position, vertical axis; a rescaling of the
+    transmission (suspension, payload, track, sensor floor) moves a line and its background alike and
+    leaves m at ~0. Distance = RMS over the *whole* table (as the band distance is over all bands), so an
+    effect is credited with the share of the line mismatch it removes, and a chance bin a few dB high
+    among the 40-100 entries is a small share of it; of the mismatch: m where the measured line stands
+    out more than the model's (m0 > 0 at the baseline), and where it does not (m0 <= 0) only a further
+    deficit, min(m - m0, 0): a line the model has and the measurement lacks (its own resonance placed on
+    a wheel order, seed 7 case 21, dev: bending mode at order 1, m0 -5 to -14 dB) is no line an added
+    source could explain, while a source putting a line where the measurement has none is penalised.
+
+    ``seen``: some order and position whose line both stands out of its neighbourhood (m) and carries
+    more power than the model's (:func:`signatures.wheel_orders`, ±0.12 orders) by more than LINE_MIN_DB;
+    when none does, there is no line to explain and the objective does not count. Both, because a
+    wheel-fixed source *adds* power at its line (uncorrelated powers add) and its neighbourhood stays,
+    whereas a broadband transmission change raises every order's power alike (no prominence) and a
+    resonance of the vehicle that the model places a little off a wheel order moves power onto the line
+    rather than adding it (seed 5 case 28, dev: the truth's bending mode at 9.6 Hz = order 1.00 at
+    27.7 m/s, the model's at 10.5 Hz: prominence +9 to +11 dB, power excess +4 to +5 dB)."""
+
+    def __init__(self, om: OrderSpectrum, ob: OrderSpectrum, mask: np.ndarray, positions: list[str],
+                 max_order: int, wheel_radius_m: float) -> None:
+        self.om, self.ob, self.mask = om, ob, mask
+        self.positions, self.max_order, self.r = list(positions), int(max_order), float(wheel_radius_m)
+        self.m0 = self.mismatch(ob) if self.max_order >= 1 else np.zeros((0, len(self.positions)))
+        self.d0 = self.distance(self.m0)
+        excess = wheel_orders(om, ob, self.positions, self.max_order) if self.m0.size else self.m0
+        self.seen = bool(self.m0.size) and float(np.max(np.minimum(self.m0, excess))) > LINE_MIN_DB
+
+    def mismatch(self, os_: OrderSpectrum) -> np.ndarray:
+        return wheel_order_prominence(self.om, os_, self.positions, self.max_order, LINE_HALF_WIDTH)
+
+    def orders(self, sim: Recording) -> OrderSpectrum:
+        return order_spectrum(sim.select(self.mask), self.r)
+
+    def distance(self, m: np.ndarray) -> float:
+        """RMS (dB) of the mismatch table ``m`` as counted against the baseline's m0 (see the class)."""
+        if not m.size:
+            return 0.0
+        r = np.where(self.m0 > 0, m, np.minimum(m - self.m0, 0.0))
+        return float(np.sqrt(np.mean(r**2)))
+
+    def __call__(self, sim: Recording) -> float:
+        return self.distance(self.mismatch(self.orders(sim)))
+
+    def reduction(self, sim: Recording) -> float:
+        """1 - distance(sim) / distance(baseline)."""
+        return float(1 - self(sim) / self.d0) if self.d0 > 0 else 0.0
+
+    def fit_additive(self, unit: Recording) -> float:
+        """alpha >= 0 of an effect whose line power adds as alpha·(unit - baseline) (uncorrelated powers add),
+        minimising the RMS of the (signed) mismatch left over the table, the neighbourhoods taken as the
+        baseline's (the effect adds lines, not the floor between them): the target line power is the
+        baseline's raised by m0, so that 10·log10(target / (line_b + alpha·Δ)) is the mismatch left
+        (:func:`fit_additive`; entries the effect does not touch are constants)."""
+        lb = order_lines(self.ob, self.positions, self.max_order, LINE_HALF_WIDTH)
+        lu = order_lines(self.orders(unit), self.positions, self.max_order, LINE_HALF_WIDTH)
+        alpha, _ = fit_additive(lb * 10 ** (self.m0 / 10), lb, np.maximum(lu - lb, 0.0))
+        return alpha
 
 
 def fit_additive(pm: np.ndarray, p0: np.ndarray, p1: np.ndarray, alpha_max: float = 1e6) -> tuple[float, float]:

@@ -75,6 +75,18 @@ def line_prominence_db(om: OrderSpectrum, order: float, pos: str, axis: int = 2,
                          / max(float(np.median(om.psd[pos][bg, axis])), 1e-30))
 
 
+def order_lines(os_: OrderSpectrum, positions: list[str], max_order: int, half_width: float = 0.06,
+                axis: int = 2) -> np.ndarray:
+    """line[N-1, j] = mean order-PSD within ±half_width orders of integer order N = 1..max_order at
+    positions[j] (the numerator of :func:`line_prominence_db`)."""
+    line = np.zeros((max_order, len(positions)))
+    for i in range(max_order):
+        sel = np.abs(os_.order - (i + 1)) <= half_width
+        for j, p in enumerate(positions):
+            line[i, j] = float(np.mean(os_.psd[p][sel, axis])) if np.any(sel) else 0.0
+    return np.maximum(line, 1e-30)
+
+
 def wheel_orders(om: OrderSpectrum, os_: OrderSpectrum, positions: list[str], max_order: int) -> np.ndarray:
     """excess[N-1, j] = line excess (dB) of order N at positions[j], vertical axis."""
     return np.array([[line_excess_db(om, os_, n, p) for p in positions] for n in range(1, max_order + 1)])
