@@ -111,16 +111,14 @@ def decode_imu_buffer(
     offsets: npt.ArrayLike,
     lengths: npt.ArrayLike,
     fields: Sequence[str] = ("linear_acceleration",),
-    heads: npt.NDArray[np.void] | None = None,
 ) -> ImuArrays:
     """Decode the CDR ``sensor_msgs/Imu`` messages at ``buf[offsets[i] : offsets[i] + lengths[i]]``.
 
     ``fields`` picks which of :data:`ALL_FIELDS` to decode (the stamp is always decoded).
     Messages with an unknown encapsulation, an implausible frame_id length or too few bytes are
-    left out and listed in ``bad_index``; the output keeps the input order otherwise.
-    ``heads`` (optional): the first 16 bytes of every message as a ``V16`` array (encapsulation,
-    stamp, frame_id length), if the caller has already read them (the MCAP reader gathers them
-    with the record headers); otherwise they are gathered here.
+    left out and listed in ``bad_index``; the output keeps the input order otherwise. (The MCAP
+    reader decodes little-endian batches in its record scan, io.record_kernels, and calls this
+    general decoder for anything else.)
 
     Reads: one gather of the 16-byte heads and one gather per requested field (all its float64
     at once), whatever the byte order; messages are grouped by (byte order, frame_id length).
@@ -134,12 +132,11 @@ def decode_imu_buffer(
     size = u8.shape[0]
     ok = (ln >= 4 + 12 + 1 + _TAIL) & (off >= 0) & (off + ln <= size)
     all_in = bool(ok.all())
-    if heads is None or heads.shape != off.shape or heads.dtype.itemsize != 16:
-        if size < 16:
-            ok[:] = False
-            heads = np.zeros(off.shape, "V16")
-        else:
-            heads = gather_rows(u8, off if all_in else np.where(ok, off, 0), 16)
+    if size < 16:
+        ok[:] = False
+        heads = np.zeros(off.shape, "V16")
+    else:
+        heads = gather_rows(u8, off if all_in else np.where(ok, off, 0), 16)
     # bytes 0-1 of the encapsulation header: 00 01 = CDR_LE, 00 00 = CDR_BE
     hdr = _field_view(heads, 0, "<u2")
     le = hdr == 0x0100
