@@ -650,8 +650,7 @@ class _Channel:
         self.mtvv_lin = np.zeros(3)
         self.mtvv_exp = np.zeros(3)
         if cfg.iso2631 and LinearRunningRms is not None:
-            # one (n, 3) block for the three axes: cumsum (sequential) and lfilter run per column
-            # with the same arithmetic as three 1-D calls (bit-identical), at a third of the calls
+            # states of both running RMS; each block advances them in one compiled pass (running_ms_max)
             self.run_lin = LinearRunningRms(fs, 1.0)
             self.run_exp = ExponentialRunningRms(fs, 1.0)
         self.psd = _SperlingPsd(fs, samples_per(cfg.sperling_segment_s, fs, "sperling_segment_s")) \

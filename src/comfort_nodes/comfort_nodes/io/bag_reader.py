@@ -172,7 +172,7 @@ class _Rows:
     columns offset, length, channel id, log_time, publish_time, stamp_ns, frame_id length, decoded)."""
 
     def __init__(self, nbytes: int) -> None:
-        self.rows = np.empty((8, nbytes // (MSG_HEAD) + 1), np.int64)
+        self.rows = np.empty((8, nbytes // MSG_HEAD + 1), np.int64)
         self.acc = np.empty((self.rows.shape[1], 3))
         self.others = np.empty((0, 3), np.int64)  # per chunk: schema/channel records (rare), sized by reserve
         self.n = 0

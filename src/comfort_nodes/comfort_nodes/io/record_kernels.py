@@ -29,7 +29,6 @@ from comfort_nodes.native import group_by_channel, scan_records
 __all__ = ["DECODE_IMU", "DECODE_ODOMETRY", "MSG_HEAD", "MSG_MIN_LEN", "WALK_HEADER_CUT", "WALK_OK", "WALK_OVERRUN",
            "group_by_channel", "scan_records"]
 
-OP_MESSAGE = 0x05
 MSG_HEAD = 31  # opcode, length, channel_id, sequence, log_time, publish_time
 MSG_MIN_LEN = 22  # a message body without data
 WALK_OK, WALK_HEADER_CUT, WALK_OVERRUN = 0, 1, 2  # scan_records' status: done, < 9 bytes left, a record overruns the chunk

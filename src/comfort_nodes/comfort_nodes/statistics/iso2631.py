@@ -204,8 +204,7 @@ def running_ms_max(lin: LinearRunningRms, exp: ExponentialRunningRms, a_w_cm: np
         exp._zi = np.zeros((ch, 1))
     if lin._tail.shape[0] != ch or exp._zi.shape != (ch, 1):
         raise ValueError("running_ms_max: channel layout changed")
-    okv = None if ok is None else np.ascontiguousarray(ok, dtype=np.bool_)
-    m_l, m_e, n_ok = native.running_ms_max(x, okv, lin._tail, lin._sum, exp._zi, float(exp._b[0]), float(exp._a[1]))
+    m_l, m_e, n_ok = native.running_ms_max(x, ok, lin._tail, lin._sum, exp._zi, float(exp._b[0]), float(exp._a[1]))
     return (m_l, m_e) if n_ok else None
 
 
