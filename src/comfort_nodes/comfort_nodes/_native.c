@@ -7,6 +7,8 @@
  *   opcode u8, length u64 LE, body; a Message body is channel u16, sequence u32, log_time u64,
  *   publish_time u64, data), decoding little-endian CDR sensor_msgs/Imu (stamp, linear_acceleration)
  *   and nav_msgs/Odometry (stamp, pose.position.x, twist.linear.x) on the channels marked in decode[].
+ * - ck_read_chunks: the walk of the top-level records of a file block: zstd chunks decompressed, CRC
+ *   checked and scanned, in one call per block (no Python per chunk).
  * - ck_group_by_channel: stable counting sort of the scanned rows by channel id.
  * - ck_running_ms_max: ISO 2631-1 eq. 2 and 3 running mean squares (the arithmetic of
  *   statistics.iso2631.LinearRunningRms / ExponentialRunningRms.process_ms), their maxima.
@@ -111,6 +113,111 @@ void ck_scan_records(const uint8_t *buf, int64_t size, int64_t lo, int64_t hi, c
     res[1] = k;
     res[2] = status;
     res[3] = p;
+}
+
+/* ck_read_chunks: the top-level walk of a block of an MCAP file (MCAP specification, "Chunk":
+ * message_start_time u64, message_end_time u64, uncompressed_size u64, uncompressed_crc u32,
+ * compression string (u32 length + bytes), records (u64 length + bytes); "Message Index" records
+ * follow a chunk). For each well-formed chunk in blk[0:blen] (which starts at a record header):
+ * zstd frame (or uncompressed) -> gbuf[gused:], CRC-32 checked, its records scanned into rows exactly as
+ * ck_scan_records does. Message Index records are skipped (the scan does not need them). It stops,
+ * without consuming it, at any record it does not handle this way (any other opcode, a bad length,
+ * another compression, a frame whose size, content or CRC is not right, no room): the caller's
+ * general path then reads that record and names any problem. It also stops after a chunk that
+ * contains other records (schema, channel) or whose walk did not end cleanly, so the caller handles
+ * those, and once gused >= gstop.
+ * Function pointers: ZSTD_decompressDCtx, ZSTD_getFrameContentSize, ZSTD_isError (libzstd) and an
+ * ISA-L crc32_gzip_refl(init, buf, len), both looked up by native.py.
+ * chunks (ccap, 5): lo, size, file offset, start, end. res: consumed, gused, n, nchunks, k, status,
+ * stop, reason (STOP_*). */
+typedef size_t (*zstd_dec_fn)(void *, void *, size_t, const void *, size_t);
+typedef unsigned long long (*zstd_fcs_fn)(const void *, size_t);
+typedef unsigned (*zstd_err_fn)(size_t);
+typedef uint32_t (*crc_fn)(uint32_t, const unsigned char *, uint64_t);
+#define OP_CHUNK 0x06
+#define OP_MSG_INDEX 0x07
+#define MAX_RECORD ((uint64_t)1 << 34)
+#define STOP_BLOCK_END 0
+#define STOP_RECORD 1
+#define STOP_CHUNK 2
+#define STOP_GROUP_FULL 3
+#define STOP_AFTER_CHUNK 4
+#define STOP_TABLE_FULL 5
+
+void ck_read_chunks(const uint8_t *blk, int64_t blen, int64_t file_pos, int64_t file_size,
+                    void *dctx, void *f_dec, void *f_fcs, void *f_err, void *f_crc,
+                    uint8_t *gbuf, int64_t gcap, int64_t gused, int64_t gstop,
+                    const uint8_t *decode, int64_t *rows, int64_t cap, double *acc, int64_t n,
+                    int64_t *others, int64_t ocap, int64_t *chunks, int64_t ccap, int64_t *res) {
+    zstd_dec_fn dec = (zstd_dec_fn)f_dec;
+    zstd_fcs_fn fcs = (zstd_fcs_fn)f_fcs;
+    zstd_err_fn err = (zstd_err_fn)f_err;
+    crc_fn crc32 = (crc_fn)f_crc;
+    int64_t p = 0, nc = 0, k = 0, status = WALK_OK, stop = 0, reason = STOP_BLOCK_END;
+    while (1) {
+        if (gused >= gstop) { reason = STOP_GROUP_FULL; break; }
+        if (p + 9 > blen) { reason = STOP_BLOCK_END; break; }
+        uint8_t op = blk[p];
+        uint64_t ln = ld64(blk, p + 1);
+        if (ln > MAX_RECORD || file_pos + p + 9 + (int64_t)ln > file_size || (op != OP_CHUNK && op != OP_MSG_INDEX)) {
+            reason = STOP_RECORD;
+            break;
+        }
+        if (p + 9 + (int64_t)ln > blen) { reason = STOP_BLOCK_END; break; }
+        if (op == OP_MSG_INDEX) { p += 9 + (int64_t)ln; continue; }
+        if (nc >= ccap) { reason = STOP_TABLE_FULL; break; }
+        const uint8_t *b = blk + p + 9;
+        int64_t m = (int64_t)ln;
+        if (m < 32 + 8) { reason = STOP_CHUNK; break; }
+        uint64_t usize = ld64(b, 16);
+        uint32_t want_crc = (uint32_t)ld32(b, 24);
+        int64_t clen = ld32(b, 28);
+        if (32 + clen + 8 > m) { reason = STOP_CHUNK; break; }
+        uint64_t csize = ld64(b, 32 + clen);
+        const uint8_t *data = b + 32 + clen + 8;
+        if (csize > (uint64_t)(m - 32 - clen - 8) || usize >= MAX_RECORD || (int64_t)usize > gcap - gused
+            || n + (int64_t)usize / MSG_HEAD + 1 > cap || (int64_t)usize / 9 + 1 > ocap
+            || ld64(b, 0) >> 63 || ld64(b, 8) >> 63) {
+            reason = STOP_CHUNK;
+            break;
+        }
+        uint8_t *dst = gbuf + gused;
+        if (clen == 0) {
+            if (csize != usize) { reason = STOP_CHUNK; break; }
+            memcpy(dst, data, (size_t)usize);
+        } else if (clen == 4 && memcmp(b + 32, "zstd", 4) == 0) {
+            if (fcs(data, (size_t)csize) != usize) { reason = STOP_CHUNK; break; }
+            size_t got = dec(dctx, dst, (size_t)usize, data, (size_t)csize);
+            if (err(got) || got != (size_t)usize) { reason = STOP_CHUNK; break; }
+        } else {
+            reason = STOP_CHUNK;
+            break;
+        }
+        if (want_crc && crc32(0, dst, usize) != want_crc) { reason = STOP_CHUNK; break; }
+        int64_t sres[4];
+        ck_scan_records(gbuf, gcap, gused, gused + (int64_t)usize, decode, rows, cap, acc, n, others, 0, sres);
+        n = sres[0];
+        k = sres[1];
+        status = sres[2];
+        stop = sres[3];
+        chunks[5 * nc] = gused;
+        chunks[5 * nc + 1] = (int64_t)usize;
+        chunks[5 * nc + 2] = file_pos + p;
+        chunks[5 * nc + 3] = (int64_t)ld64(b, 0);
+        chunks[5 * nc + 4] = (int64_t)ld64(b, 8);
+        nc++;
+        gused += (int64_t)usize;
+        p += 9 + m;
+        if (k || status != WALK_OK) { reason = STOP_AFTER_CHUNK; break; }
+    }
+    res[0] = p;
+    res[1] = gused;
+    res[2] = n;
+    res[3] = nc;
+    res[4] = k;
+    res[5] = status;
+    res[6] = stop;
+    res[7] = reason;
 }
 
 /* rows (8, cap) with n used -> out (8, n) and out_acc (n, 3) by channel id ascending, file order

@@ -9,9 +9,11 @@ statistics.welch_kernels, statistics.iso2631.running_ms_max).
 from __future__ import annotations
 
 import ctypes
+import ctypes.util
 import importlib
 import sys
 from ctypes import c_double, c_int64, c_void_p
+from typing import Any, BinaryIO
 
 import numpy as np
 import numpy.typing as npt
@@ -29,6 +31,7 @@ _lib = ctypes.CDLL(_native.__file__)
 _P, _I, _D = c_void_p, c_int64, c_double
 for _name, _args, _ret in (
     ("ck_scan_records", [_P, _I, _I, _I, _P, _P, _I, _P, _I, _P, _I, _P], None),
+    ("ck_read_chunks", [_P, _I, _I, _I, _P, _P, _P, _P, _P, _P, _I, _I, _I, _P, _P, _I, _P, _I, _P, _I, _P, _I, _P], None),
     ("ck_group_by_channel", [_P, _I, _P, _I, _P, _P, _P, _I], c_int64),
     ("ck_running_ms_max", [_P, _I, _I, _P, _P, _I, _P, _P, _D, _D, _P, _P], c_int64),
     ("ck_prepare_segments", [_P, _I, _I, _P, _I, _I, _P, _P, _P], None),
@@ -44,24 +47,164 @@ def _need(a: np.ndarray, dtype: type, ndim: int, what: str) -> None:
                          f"got {a.dtype} shape {a.shape} (contiguous: {a.flags.c_contiguous})")
 
 
-def scan_records(buf: npt.NDArray[np.uint8], lo: int, hi: int, decode: npt.NDArray[np.uint8],
-                 rows: npt.NDArray[np.int64], acc: npt.NDArray[np.float64], n: int,
-                 others: npt.NDArray[np.int64]) -> tuple[int, int, int, int]:
-    """io.record_kernels.scan_records on ``buf[lo:hi]``; returns (n, k, status, stop)."""
-    _need(buf, np.uint8, 1, "scan_records buf")
-    _need(decode, np.uint8, 1, "scan_records decode")
-    _need(rows, np.int64, 2, "scan_records rows")
-    _need(acc, np.float64, 2, "scan_records acc")
-    _need(others, np.int64, 2, "scan_records others")
-    cap = rows.shape[1]
-    if not (0 <= lo <= hi <= buf.shape[0]) or decode.shape[0] < 65536 or rows.shape[0] != 8 \
-            or acc.shape != (cap, 3) or n + (hi - lo) // 31 + 1 > cap or (hi - lo) // 9 + 1 > others.shape[0] \
-            or others.shape[1] != 3:
-        raise ValueError(f"scan_records: no room or bad bounds (lo {lo}, hi {hi}, size {buf.shape[0]}, n {n}, cap {cap})")
-    res = np.zeros(4, np.int64)
-    _lib.ck_scan_records(buf.ctypes.data, buf.shape[0], lo, hi, decode.ctypes.data, rows.ctypes.data, cap,
-                         acc.ctypes.data, n, others.ctypes.data, 0, res.ctypes.data)
-    return int(res[0]), int(res[1]), int(res[2]), int(res[3])
+def _addr(a: np.ndarray) -> int:
+    return int(a.ctypes.data)
+
+
+class ScanRows:
+    """The row table the record scan fills (``_native.c: ck_scan_records`` layout: an (8, cap) int64 table
+    of columns offset, length, channel id, log_time, publish_time, stamp_ns, frame_id length, decoded;
+    (cap, 3) float64 values; an (ocap, 3) table of the other records), with the addresses of its arrays
+    looked up once: numpy's ``.ctypes.data`` costs ~3 us per array, ~20 us per call of a scan that runs
+    once per (0.5 s) chunk and takes ~10 us itself."""
+
+    def __init__(self, nbytes: int) -> None:
+        self.n = 0
+        self._buf: np.ndarray | None = None
+        self._buf_addr = 0
+        self._decode: np.ndarray | None = None
+        self._decode_addr = 0
+        self._res = np.zeros(4, np.int64)
+        self._res_addr = _addr(self._res)
+        self.others = np.empty((0, 3), np.int64)
+        self._set(np.empty((8, nbytes // 31 + 1), np.int64), np.empty((nbytes // 31 + 1, 3)))
+
+    def _set(self, rows: npt.NDArray[np.int64], acc: npt.NDArray[np.float64]) -> None:
+        self.rows, self.acc = rows, acc
+        self._rows_addr, self._acc_addr = _addr(rows), _addr(acc)
+
+    def clear(self) -> None:
+        """Empty, for the next group (the arrays are kept; the last buffer is let go)."""
+        self.n = 0
+        self._buf, self._buf_addr = None, 0
+
+    @property
+    def cap(self) -> int:
+        return int(self.rows.shape[1])
+
+    def reserve(self, nbytes: int) -> None:
+        """Room for the records of ``nbytes`` more bytes (a record is at least 31 bytes, any record 9)."""
+        need = self.n + nbytes // 31 + 1
+        if need > self.cap:
+            cap = max(need, 2 * self.cap)
+            rows, acc = np.empty((8, cap), np.int64), np.empty((cap, 3))
+            rows[:, : self.n], acc[: self.n] = self.rows[:, : self.n], self.acc[: self.n]
+            self._set(rows, acc)
+        if nbytes // 9 + 1 > self.others.shape[0]:
+            self.others = np.empty((nbytes // 9 + 1, 3), np.int64)
+            self._others_addr = _addr(self.others)
+
+    def scan(self, buf: npt.NDArray[np.uint8], lo: int, hi: int, decode: npt.NDArray[np.uint8]) -> tuple[int, int, int]:
+        """io.record_kernels.scan_records on ``buf[lo:hi]`` with the channel table ``decode``, appending
+        to the rows (room made first). Returns (k other records, status, stop)."""
+        self.reserve(hi - lo)
+        if buf is not self._buf:  # a new buffer: checked and its address looked up once (the rows keep it alive)
+            _need(buf, np.uint8, 1, "scan_records buf")
+            self._buf, self._buf_addr = buf, _addr(buf)
+        if decode is not self._decode:
+            _need(decode, np.uint8, 1, "scan_records decode")
+            if decode.shape[0] < 65536:
+                raise ValueError(f"scan_records: decode table of {decode.shape[0]} channel ids (65536 needed)")
+            self._decode, self._decode_addr = decode, _addr(decode)
+        if not 0 <= lo <= hi <= buf.shape[0]:
+            raise ValueError(f"scan_records: bad bounds (lo {lo}, hi {hi}, size {buf.shape[0]})")
+        _lib.ck_scan_records(self._buf_addr, buf.shape[0], lo, hi, self._decode_addr, self._rows_addr, self.cap,
+                             self._acc_addr, self.n, self._others_addr, 0, self._res_addr)
+        res = self._res.tolist()
+        self.n = res[0]
+        return res[1], res[2], res[3]
+
+
+STOP_BLOCK_END, STOP_RECORD, STOP_CHUNK, STOP_GROUP_FULL, STOP_AFTER_CHUNK, STOP_TABLE_FULL = range(6)
+
+
+def _chunk_codecs() -> tuple[Any, int, int, int, int] | None:
+    """(libzstd, ZSTD_decompressDCtx, ZSTD_getFrameContentSize, ZSTD_isError, crc32_gzip_refl) addresses
+    for ck_read_chunks, or None when either library is not there (the reader then takes its
+    per-chunk path: python-zstandard and isal from Python, same results).
+
+    libzstd.so.1 is the system zstd (Debian's dpkg depends on it); crc32_gzip_refl is ISA-L's CRC-32
+    exported by python-isal's extension (the same function ``isal_zlib.crc32`` calls)."""
+    try:
+        import isal.isal_zlib as isal_zlib
+
+        zstd = ctypes.CDLL(ctypes.util.find_library("zstd") or "libzstd.so.1")
+        isal = ctypes.CDLL(isal_zlib.__file__)
+        zstd.ZSTD_createDCtx.restype = c_void_p
+        zstd.ZSTD_freeDCtx.argtypes = [c_void_p]
+        crc = isal.crc32_gzip_refl
+        crc.restype, crc.argtypes = ctypes.c_uint32, [ctypes.c_uint32, c_void_p, ctypes.c_uint64]
+        probe = np.frombuffer(b"123456789", np.uint8)
+        if crc(0, probe.ctypes.data, 9) != 0xCBF43926:  # the CRC-32 check value (zlib.crc32(b"123456789"))
+            return None
+        addr = [ctypes.cast(f, c_void_p).value for f in
+                (zstd.ZSTD_decompressDCtx, zstd.ZSTD_getFrameContentSize, zstd.ZSTD_isError, crc)]
+    except (ImportError, OSError, AttributeError):
+        return None
+    return (zstd, *addr)  # type: ignore[return-value]
+
+
+_CODECS = _chunk_codecs()
+
+
+class ChunkReader:
+    """ck_read_chunks for one file (its own zstd decompression context: one per reader, never shared
+    between threads). ``available`` is False when libzstd or ISA-L's CRC cannot be loaded."""
+
+    available = _CODECS is not None
+
+    def __init__(self, file_size: int, block_bytes: int = 4 << 20, max_chunks: int = 4096) -> None:
+        if _CODECS is None:
+            raise RuntimeError("ChunkReader: libzstd or ISA-L's crc32 not available")
+        self._zstd = _CODECS[0]
+        self._fns = _CODECS[1:]
+        self._dctx = self._zstd.ZSTD_createDCtx()
+        if not self._dctx:
+            raise MemoryError("ZSTD_createDCtx failed")
+        self.file_size = file_size
+        self.block = np.empty(block_bytes, np.uint8)
+        self._block_addr = _addr(self.block)
+        self.chunks = np.empty((max_chunks, 5), np.int64)
+        self._chunks_addr = _addr(self.chunks)
+        self._res = np.zeros(8, np.int64)
+        self._res_addr = _addr(self._res)
+        self._blk_pos, self._blen = -1, 0
+
+    def __del__(self) -> None:
+        if getattr(self, "_dctx", None):
+            self._zstd.ZSTD_freeDCtx(self._dctx)
+            self._dctx = None
+
+    def read(self, f: BinaryIO, pos: int, gbuf: npt.NDArray[np.uint8], gused: int, gstop: int,
+             decode: npt.NDArray[np.uint8], rows: ScanRows) -> tuple[int, int, int, int, int, int, int]:
+        """Walk the file ``f`` from byte ``pos`` (a record header) through its block buffer: chunks into
+        ``gbuf[gused:]`` and ``rows``, their table in ``self.chunks``. Returns (consumed bytes, new gused,
+        chunks, k other records of the last chunk, its walk status, its walk stop, reason). The file
+        position of ``f`` is left anywhere: seek before reading it."""
+        _need(gbuf, np.uint8, 1, "read_chunks gbuf")
+        _need(decode, np.uint8, 1, "read_chunks decode")
+        if not 0 <= gused <= gbuf.shape[0] or decode.shape[0] < 65536 or not 0 <= pos <= self.file_size:
+            raise ValueError(f"read_chunks: bad bounds (pos {pos}, gused {gused}, gbuf {gbuf.shape[0]})")
+        if rows._buf is not gbuf:  # the rows' scan buffer is this group buffer (ScanRows.scan caches its address)
+            rows._buf, rows._buf_addr = gbuf, _addr(gbuf)
+        if rows._decode is not decode:
+            rows._decode, rows._decode_addr = decode, _addr(decode)
+        rows.reserve(1 << 20)  # room for one chunk of up to 1 MiB (larger ones: the caller's per-chunk path)
+        for attempt in range(2):
+            off = pos - self._blk_pos
+            if attempt or not 0 <= off < self._blen:  # (re)fill the block from pos
+                f.seek(pos)
+                self._blen = f.readinto(self.block) or 0  # type: ignore[attr-defined]
+                self._blk_pos, off = pos, 0
+            _lib.ck_read_chunks(self._block_addr + off, self._blen - off, pos, self.file_size, self._dctx, *self._fns,
+                                rows._buf_addr, gbuf.shape[0], gused, gstop, rows._decode_addr, rows._rows_addr, rows.cap,
+                                rows._acc_addr, rows.n, rows._others_addr, rows.others.shape[0], self._chunks_addr,
+                                self.chunks.shape[0], self._res_addr)
+            consumed, gused_new, n, nc, k, status, stop, reason = self._res.tolist()
+            rows.n = n
+            if consumed or reason != STOP_BLOCK_END or off == 0:
+                return consumed, gused_new, nc, k, status, stop, reason
+        return 0, gused, 0, 0, 0, 0, STOP_BLOCK_END  # pragma: no cover - the second attempt starts at off 0
 
 
 def group_by_channel(rows: npt.NDArray[np.int64], acc: npt.NDArray[np.float64], n: int

@@ -117,12 +117,12 @@ def _interleave(streams: Sequence[tuple[str, str, npt.NDArray[np.int64], list[by
 
 def write_bag(path: str | os.PathLike[str], imus: Sequence[ImuSeries], odom: tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.float64]] | None = None,
               storage: str = "mcap", writer: str = "rosbags", extra_topics: bool = True,
-              chunk_size: int = 4 << 20) -> Path:
+              chunk_size: int = 4 << 20, compression: str = "zstd") -> Path:
     """Write a bag directory at ``path`` (must not exist).
 
     ``writer="rosbags"``: ``rosbags.rosbag2.Writer`` (mcap or sqlite3 storage, metadata.yaml);
-    ``writer="mcap"``: the ``mcap`` library with the ros2 profile, zstd chunks and CRCs (the layout
-    ``ros2 bag record`` writes), plus a metadata.yaml; ``writer="project"``: the project's recorder
+    ``writer="mcap"``: the ``mcap`` library with the ros2 profile, zstd chunks (or ``compression``
+    "lz4" / "none") and CRCs (the layout ``ros2 bag record`` writes), plus a metadata.yaml; ``writer="project"``: the project's recorder
     writer :class:`comfort_nodes.io.mcap_writer.BagWriter`.
     """
     ts = _typestore()
@@ -167,7 +167,8 @@ def write_bag(path: str | os.PathLike[str], imus: Sequence[ImuSeries], odom: tup
     fname = f"{p.name}_0.mcap"
     counts: dict[str, int] = {}
     with (p / fname).open("wb") as f:
-        mw = McapWriter(f, chunk_size=chunk_size, compression=CompressionType.ZSTD, enable_crcs=True)
+        comp = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}[compression]
+        mw = McapWriter(f, chunk_size=chunk_size, compression=comp, enable_crcs=True)
         mw.start(profile="ros2", library="comfort_nodes.testbags")
         chans = {}
         for topic, typ, *_ in streams:

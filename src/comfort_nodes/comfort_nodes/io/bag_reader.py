@@ -28,8 +28,9 @@ import bisect
 import os
 import sqlite3
 import struct
+import sys
 import zlib
-from collections.abc import Iterable, Iterator
+from collections.abc import Generator, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -53,8 +54,9 @@ from comfort_nodes.io.record_kernels import (
     MSG_MIN_LEN,
     WALK_HEADER_CUT,
     WALK_OK,
+    ChunkReader,
+    ScanRows,
     group_by_channel,
-    scan_records,
 )
 
 try:  # ISA-L's CRC-32 (same polynomial and result as zlib.crc32, ~8x faster on 4 MB chunks)
@@ -163,30 +165,8 @@ class _Chunk:
     # channel id -> (log_time_ns, publish_time_ns, data_offset, data_length)
     decoded: dict[int, tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.int64]]] = field(default_factory=dict)
     # channel id -> (stamp_ns, values (n, 3), frame_id length) of every message (same order as records)
-    # when the record scan decoded all of them (record_kernels.scan_records): Imu linear_acceleration,
+    # when the record scan decoded all of them (record_kernels.ScanRows.scan): Imu linear_acceleration,
     # or Odometry (chainage, speed, 0)
-
-
-class _Rows:
-    """Message-record rows of a group of chunks being scanned (record_kernels.scan_records layout:
-    columns offset, length, channel id, log_time, publish_time, stamp_ns, frame_id length, decoded)."""
-
-    def __init__(self, nbytes: int) -> None:
-        self.rows = np.empty((8, nbytes // MSG_HEAD + 1), np.int64)
-        self.acc = np.empty((self.rows.shape[1], 3))
-        self.others = np.empty((0, 3), np.int64)  # per chunk: schema/channel records (rare), sized by reserve
-        self.n = 0
-
-    def reserve(self, nbytes: int) -> None:
-        """Room for the records of ``nbytes`` more bytes."""
-        need = self.n + nbytes // MSG_HEAD + 1
-        if need > self.rows.shape[1]:
-            cap = max(need, 2 * self.rows.shape[1])
-            rows, acc = np.empty((8, cap), np.int64), np.empty((cap, 3))
-            rows[:, : self.n], acc[: self.n] = self.rows[:, : self.n], self.acc[: self.n]
-            self.rows, self.acc = rows, acc
-        if nbytes // 9 + 1 > self.others.shape[0]:
-            self.others = np.empty((nbytes // 9 + 1, 3), np.int64)
 
 
 def _str(b: bytes | memoryview, p: int) -> tuple[str, int]:
@@ -222,10 +202,13 @@ class _McapFile:
         self.chunk_offsets: array.array[int] = array.array("Q")  # 8 bytes a chunk (a list of ints: ~36)
         self._group: list[tuple[int, dict[int, bytes], int, int, int]] = []  # (offset in _gbuf, indexes, pos, start, end)
         self._group_bytes = 0
-        self._gbuf: npt.NDArray[np.uint8] | None = None  # the current group's decompressed bytes (a new one per group)
+        self._gbuf: npt.NDArray[np.uint8] | None = None  # the current group's decompressed bytes
         self._zstd: Any = None  # zstandard.ZstdDecompressor, created on the first zstd chunk
-        self._rows: _Rows | None = None  # the current group's message records, scanned chunk by chunk
+        self._rows: ScanRows | None = None  # the current group's message records, scanned chunk by chunk
+        self._spare: npt.NDArray[np.uint8] | None = None  # the last group's buffer, reused when free
+        self._spare_rows: ScanRows | None = None  # the last group's row table (group_by_channel copied it out)
         self._decode = np.zeros(65536, np.uint8)  # channel id -> what the record scan decodes (Imu, Odometry in CDR)
+        self._reader = ChunkReader(self.size) if ChunkReader.available else None  # compiled block walk
         self._read_summary()
 
     # -- summary (optional: a killed recorder leaves none) -------------------------------------
@@ -333,6 +316,7 @@ class _McapFile:
             pending: tuple[int, bytes] | None = None  # (offset, chunk body) waiting for its indexes
             indexes: dict[int, bytes] = {}
             loose: list[tuple[int, bytes]] = []  # top-level (unchunked) message records
+            skip, backoff = 0, 16  # chunks left for the per-record path before the compiled walk is tried again
             while True:
                 head = f.read(9)
                 if len(head) == 0:
@@ -376,6 +360,17 @@ class _McapFile:
                 if pending is not None:
                     yield from self._finish_chunk(*pending, indexes)
                     pending, indexes = None, {}
+                if op == _OP_CHUNK and self._reader is not None and not loose:
+                    if skip:  # the walk stopped at a chunk lately: this many chunks per record first
+                        skip -= 1
+                    else:
+                        got = yield from self._walk_block(f, pos)
+                        if got:
+                            pos, backoff = pos + got, 16
+                            f.seek(pos)
+                            continue
+                        f.seek(pos + 9)
+                        skip, backoff = backoff, min(2 * backoff, 1 << 16)
                 if op == _OP_CHUNK:
                     pending = (pos, f.read(ln))
                 elif op == _OP_MESSAGE:
@@ -402,6 +397,29 @@ class _McapFile:
             if loose:
                 yield from self._loose(loose)
             yield from self._flush_group()
+
+    def _walk_block(self, f: BinaryIO, pos: int) -> Generator[_Chunk | ReadBreak, None, int]:
+        """The compiled walk (native.ChunkReader: chunks decompressed, CRC-checked and scanned in one call
+        per file block) from ``pos``; returns the bytes it consumed, 0 when the record at ``pos`` is
+        one for the per-record path (any other record, a bad length, a frame that is not right, ...)."""
+        assert self._reader is not None
+        if self._gbuf is None:
+            self._group_slot(1 << 20)  # a new group buffer (GROUP_BYTES + 1 MiB)
+        assert self._gbuf is not None
+        if self._rows is None:
+            self._rows = self._new_rows(self._gbuf.shape[0])
+        consumed, gused, nc, k, status, stop, _reason = self._reader.read(
+            f, pos, self._gbuf, self._group_bytes, GROUP_BYTES, self._decode, self._rows)
+        if nc:
+            table = self._reader.chunks[:nc].tolist()
+            self._group.extend((lo, {}, cpos, start, end) for lo, _n, cpos, start, end in table)
+            self._group_bytes = gused
+            if k or status != WALK_OK:
+                _lo, _n, cpos, start, end = table[-1]
+                yield from self._after_scan(self._gbuf, self._rows, k, status, stop, cpos, start, end)
+            if self._group_bytes >= GROUP_BYTES:
+                yield from self._flush_group()
+        return int(consumed)
 
     def _issue(self, kind: str, message: str, offset: int = -1, topics: tuple[str, ...] = (),
                start_ns: int | None = None, end_ns: int | None = None) -> ReadIssue:
@@ -470,6 +488,10 @@ class _McapFile:
     def _group_slot(self, n: int) -> npt.NDArray[np.uint8]:
         """``n`` writable bytes after the current group's data in its buffer (grown by a copy if needed)."""
         used = self._group_bytes
+        if self._gbuf is None and self._spare is not None and self._spare.shape[0] >= GROUP_BYTES + n \
+                and sys.getrefcount(self._spare) == 2:  # no chunk, view or batch of an earlier group holds it
+            self._gbuf = self._spare  # written pages, no page faults (~-10 % of the read time)
+        self._spare = None
         if self._gbuf is None or used + n > self._gbuf.shape[0]:
             cap = max(GROUP_BYTES + n, used + n, 2 * self._gbuf.shape[0] if self._gbuf is not None else 0)
             new = np.empty(cap, np.uint8)
@@ -477,6 +499,13 @@ class _McapFile:
                 new[:used] = self._gbuf[:used]
             self._gbuf = new
         return self._gbuf[used : used + n]
+
+    def _new_rows(self, nbytes: int) -> ScanRows:
+        """A row table for a group of ``nbytes`` (the last group's when it is large enough)."""
+        rows, self._spare_rows = self._spare_rows, None
+        if rows is None or rows.cap < nbytes // 31 + 1:
+            rows = ScanRows(nbytes)
+        return rows
 
     def _zstd_into(self, data: memoryview, usize: int) -> npt.NDArray[np.uint8] | None:
         """The zstd frame ``data`` decompressed into the group buffer; None if it is not exactly one
@@ -506,7 +535,7 @@ class _McapFile:
     def _add_to_group(self, indexes: dict[int, bytes], pos: int, start: int, end: int, n: int) -> Iterator[_Chunk | ReadBreak]:
         assert self._gbuf is not None
         if self._rows is None:
-            self._rows = _Rows(max(GROUP_BYTES, self._gbuf.shape[0]))
+            self._rows = self._new_rows(max(GROUP_BYTES, self._gbuf.shape[0]))
         lo = self._group_bytes
         self._group.append((lo, indexes, pos, start, end))
         self._group_bytes += n
@@ -515,12 +544,16 @@ class _McapFile:
         if self._group_bytes >= GROUP_BYTES:
             yield from self._flush_group()
 
-    def _scan(self, buf: npt.NDArray[np.uint8], lo: int, hi: int, rows: _Rows, pos: int, start: int | None,
+    def _scan(self, buf: npt.NDArray[np.uint8], lo: int, hi: int, rows: ScanRows, pos: int, start: int | None,
               end: int | None, quiet_tail: bool = False) -> Iterator[ReadBreak]:
         """Add the message records of the chunk ``buf[lo:hi]`` to ``rows``; read its schema and channel
         records; a record that is cut short or overruns the chunk ends the walk with an issue."""
-        rows.reserve(hi - lo)
-        rows.n, k, status, stop = scan_records(buf, lo, hi, self._decode, rows.rows, rows.acc, rows.n, rows.others)
+        k, status, stop = rows.scan(buf, lo, hi, self._decode)
+        yield from self._after_scan(buf, rows, k, status, stop, pos, start, end, quiet_tail)
+
+    def _after_scan(self, buf: npt.NDArray[np.uint8], rows: ScanRows, k: int, status: int, stop: int, pos: int,
+                    start: int | None, end: int | None, quiet_tail: bool = False) -> Iterator[ReadBreak]:
+        """The schema and channel records a chunk's scan found, and an issue if its walk did not end cleanly."""
         raw = buf.data
         for op, off, ln in rows.others[:k].tolist():
             if op not in (_OP_SCHEMA, _OP_CHANNEL):
@@ -541,10 +574,13 @@ class _McapFile:
         if not self._group or self._gbuf is None or self._rows is None:
             return
         group, self._group = self._group, []
-        buf, self._gbuf = self._gbuf[: self._group_bytes], None  # parsed chunks keep views: never reused
+        self._spare = self._gbuf  # reused for a later group once nothing refers to it any more (_group_slot)
+        buf, self._gbuf = self._gbuf[: self._group_bytes], None
         rows, self._rows = self._rows, None
         self._group_bytes = 0
         yield from self._columns(buf, rows, group[0][2])
+        rows.clear()
+        self._spare_rows = rows
 
     def _salvage(self, pos: int, body: bytes) -> Iterator[_Chunk | ReadBreak]:
         """Complete records of a cut-off chunk (the file ends, or the next chunk starts, inside it)."""
@@ -583,11 +619,11 @@ class _McapFile:
     def _parse_chunk(self, buf: npt.NDArray[np.uint8], pos: int, start: int | None = None, end: int | None = None,
                      quiet_tail: bool = False) -> Iterator[_Chunk | ReadBreak]:
         """Message columns of one buffer of records (loose top-level messages, a salvaged chunk)."""
-        rows = _Rows(buf.shape[0])
+        rows = ScanRows(buf.shape[0])
         yield from self._scan(buf, 0, buf.shape[0], rows, pos, start, end, quiet_tail)
         yield from self._columns(buf, rows, pos)
 
-    def _columns(self, buf: npt.NDArray[np.uint8], rows: _Rows, pos: int) -> Iterator[_Chunk]:
+    def _columns(self, buf: npt.NDArray[np.uint8], rows: ScanRows, pos: int) -> Iterator[_Chunk]:
         """The scanned message records by channel: log-time order within a channel (file order where
         log times tie), and the Imu / Odometry messages the scan decoded."""
         if not rows.n:
@@ -777,6 +813,7 @@ class BagSource:
                     continue
                 pending.append(item)
                 size += item.buf.shape[0]
+                item = None  # type: ignore[assignment]  # (the reader reuses a group buffer nothing refers to)
                 if size >= MERGE_BYTES:
                     yield from self._decode(m, _merge(pending), want)
                     pending, size = [], 0

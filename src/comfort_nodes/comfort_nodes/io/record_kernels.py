@@ -12,6 +12,13 @@ Byte layouts implemented:
 - ``nav_msgs/Odometry`` in CDR: stamp, frame_id, child_frame_id (aligned to 4), then the pose
   (position, orientation, 36 covariance) and twist float64 aligned to 8 (imu_cdr.decode_odometry_buffer).
 
+- MCAP ``Chunk`` (specification, "Chunk"): message_start_time, message_end_time, uncompressed_size
+  (uint64), uncompressed_crc (uint32), compression (string), records (uint64 length + bytes).
+  :class:`ChunkReader` walks the top-level records of a block of the file in C: each zstd (or
+  uncompressed) chunk is decompressed by libzstd into the group buffer, its CRC-32 checked with
+  ISA-L's crc32_gzip_refl and its records scanned as above, Message Index records skipped; it stops
+  before any record it does not take this way and the per-chunk path reads that one.
+
 These kernels are the fast path only: anything they do not accept (a big-endian message, a
 malformed one) makes them report "not all accepted", and the caller takes the general numpy path
 in :func:`comfort_nodes.io.imu_cdr.decode_imu_buffer`, which names the problem. Results are the
@@ -24,12 +31,12 @@ Why compiled: the numpy path needs a fancy-indexed gather per field and a sort p
 
 from __future__ import annotations
 
-from comfort_nodes.native import group_by_channel, scan_records
+from comfort_nodes.native import ChunkReader, ScanRows, group_by_channel
 
 __all__ = ["DECODE_IMU", "DECODE_ODOMETRY", "MSG_HEAD", "MSG_MIN_LEN", "WALK_HEADER_CUT", "WALK_OK", "WALK_OVERRUN",
-           "group_by_channel", "scan_records"]
+           "ChunkReader", "ScanRows", "group_by_channel"]
 
 MSG_HEAD = 31  # opcode, length, channel_id, sequence, log_time, publish_time
 MSG_MIN_LEN = 22  # a message body without data
-WALK_OK, WALK_HEADER_CUT, WALK_OVERRUN = 0, 1, 2  # scan_records' status: done, < 9 bytes left, a record overruns the chunk
+WALK_OK, WALK_HEADER_CUT, WALK_OVERRUN = 0, 1, 2  # ScanRows.scan's status: done, < 9 bytes left, a record overruns the chunk
 DECODE_IMU, DECODE_ODOMETRY = 1, 2  # what the scan decodes on a channel (``decode[channel id]``)
