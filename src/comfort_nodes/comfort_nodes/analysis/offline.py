@@ -46,7 +46,8 @@ from comfort_nodes.statistics.welch_kernels import add_periodograms, prepare_seg
 SCHEMA_VERSION = "1.0"
 SCHEMA_ID = "comfort-analyze/summary"
 GRAVITY_CHECK_S = 10.0  # seconds of data used to judge the gravity level (units check)
-PUSH_BATCH = 8192  # samples per ComfortPipeline.push call (results do not depend on it)
+PUSH_BATCH = 65536  # samples per ComfortPipeline.push call (results do not depend on it): ~5.5 min at 200 Hz;
+# 8192 -> 65536 cut the 1 h analysis by ~25 % (the core's per-push cost; 262144 is slower again: cache)
 EVENT_AVERAGE_HALF_WIDTH_S = 2.0  # seed 003 averaging window around each event peak: +-2 s
 EVENT_BUFFER_S = PUSH_BATCH / 100.0 + 2 * EVENT_AVERAGE_HALF_WIDTH_S + 5.0  # recent samples kept per sensor
 
