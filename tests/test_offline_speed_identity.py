@@ -187,3 +187,25 @@ def test_running_mean_square_is_the_rms_squared(cls: type) -> None:
         assert np.array_equal(r, np.sqrt(ms))
         if part.shape[0]:
             assert np.array_equal(r.max(axis=0), np.sqrt(ms.max(axis=0)))
+
+
+def test_window_columns_give_the_records_of_window_objects(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The analyser's core emits C_C windows in columns (ComfortPipeline(window_columns=True)); its records
+    are those of ComfortWindow objects (record() of each, the live monitor's form), on a bag with NaN
+    samples, a gap and a duplicated stamp (cut and invalid windows)."""
+    from comfort_nodes.pipeline import ComfortPipeline, ComfortWindow, ComfortWindows, PipelineConfig
+
+    bag = _bag(tmp_path)
+    ref = _canon(analyze_bag(bag))
+    res = analyze_bag(bag)
+    assert res.windows[0]["type"] == "ComfortWindow" and any(not w["valid"] for w in res.windows)
+    load = off.load_core
+    monkeypatch.setattr(off, "load_core", lambda window_columns=False: load(False))  # ComfortWindow objects
+    assert _canon(analyze_bag(bag)) == ref
+    # and the objects a ComfortWindows stands for are the pipeline's ComfortWindow outputs
+    t, a = tb.synth_signal(40.0, 200.0, seed=5)
+    a = a.copy()
+    a[3000:3010, 2] = np.nan
+    objs = [o for o in ComfortPipeline(PipelineConfig()).push("c", t, a) if isinstance(o, ComfortWindow)]
+    runs = [o for o in ComfortPipeline(PipelineConfig(), window_columns=True).push("c", t, a) if isinstance(o, ComfortWindows)]
+    assert objs and [repr(w) for r in runs for w in r.windows()] == [repr(o) for o in objs]  # (NaN != NaN)

@@ -48,6 +48,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from numpy.typing import ArrayLike
 
 from .events.peaks import DiscreteEvent, PdeEvaluator, Peak, PeakDetector
@@ -71,7 +72,7 @@ from .statistics.window_rms import Segments, SegmentSums, WindowAssembler, Windo
 
 __all__ = [
     "KINDS", "AXES", "DEFAULT_WEIGHTINGS", "EventRule", "PipelineConfig", "ConfigError",
-    "ComfortWindow", "NmvBlock", "NvaBlock", "DiscreteEvent", "QualityIssue", "Output",
+    "ComfortWindow", "ComfortWindows", "NmvBlock", "NvaBlock", "DiscreteEvent", "QualityIssue", "Output",
     "PositionSummary", "RunSummary", "ComfortPipeline",
 ]
 
@@ -392,6 +393,34 @@ class ComfortWindow:
     comfort_class: str
 
 
+@dataclass(frozen=True, eq=False)
+class ComfortWindows:
+    """A run of C_C windows of one channel in columns (``ComfortPipeline(window_columns=True)``, the
+    offline analyser's form): window ``i`` is ``windows()[i]``, the ComfortWindow the pipeline gives
+    otherwise, with the same values. ``cc_mps2`` (k, 3) x, y, z; ``reasons`` and ``comfort_class``
+    one entry per window."""
+
+    position: str
+    kind: str
+    index: npt.NDArray[np.int64]
+    t_start_ns: npt.NDArray[np.int64]
+    t_end_ns: npt.NDArray[np.int64]
+    cc_mps2: npt.NDArray[np.float64]
+    valid: npt.NDArray[np.bool_]
+    reasons: tuple[tuple[str, ...], ...]
+    comfort_class: tuple[str, ...]
+
+    def __len__(self) -> int:
+        return int(self.index.shape[0])
+
+    def windows(self) -> list[ComfortWindow]:
+        """The windows as ComfortWindow objects."""
+        cc = self.cc_mps2.tolist()
+        return [ComfortWindow(self.position, self.kind, i, a, b, c[0], c[1], c[2], v, r, k) for i, a, b, c, v, r, k in
+                zip(self.index.tolist(), self.t_start_ns.tolist(), self.t_end_ns.tolist(), cc, self.valid.tolist(),
+                    self.reasons, self.comfort_class, strict=True)]
+
+
 @dataclass(frozen=True)
 class NmvBlock:
     """EN 12299 mean comfort of one block (60 non-overlapping 5 s windows) at the floor."""
@@ -443,7 +472,7 @@ class QualityIssue:
     n_samples: int
 
 
-Output = ComfortWindow | NmvBlock | NvaBlock | DiscreteEvent | QualityIssue
+Output = ComfortWindow | ComfortWindows | NmvBlock | NvaBlock | DiscreteEvent | QualityIssue
 
 
 @dataclass(frozen=True)
@@ -680,6 +709,8 @@ class _Channel:
         """Raw outputs of prefetches (cut segments/windows at a time fault), returned by the next return."""
         self.unreleased = False
         """Prefetched samples whose event release (``_release``) still has to run at the next return."""
+        self.window_columns = False
+        """C_C windows as ComfortWindows (columns) instead of ComfortWindow objects (ComfortPipeline)."""
 
     def take_held(self) -> tuple[np.ndarray, np.ndarray]:
         """The samples held back so far, as one block."""
@@ -838,12 +869,16 @@ class _Channel:
         emit = w.key.tolist()
         vl = valid.tolist()
         pos, kind = self.position, self.kind
+        reasons = [flag_names(f) if f else (() if v else ("nonfinite",)) for f, v in zip(fl, vl, strict=True)]
+        classes = [comfort_class_cc(max(r)) if v else "invalid" for r, v in zip(rms, vl, strict=True)]
+        if self.window_columns:  # one output for the run, at its first window's place
+            out.append((emit[0], 1, 0, ComfortWindows(pos, kind, w.index, w.t_start_ns, w.t_end_ns, w.rms, valid,
+                                                      tuple(reasons), tuple(classes))))
+            return
         for k in range(len(w)):
             r = rms[k]
-            v = vl[k]
-            reasons = flag_names(fl[k]) if fl[k] else (() if v else ("nonfinite",))
-            cls = comfort_class_cc(max(r)) if v else "invalid"
-            out.append((emit[k], 1, 0, ComfortWindow(pos, kind, idx[k], t0[k], t1[k], r[0], r[1], r[2], v, reasons, cls)))
+            out.append((emit[k], 1, 0, ComfortWindow(pos, kind, idx[k], t0[k], t1[k], r[0], r[1], r[2], vl[k],
+                                                     reasons[k], classes[k])))
 
     def _nmv_block(self, b: BlockResult) -> NmvBlock:
         nm = n_mv(*b.a95)
@@ -953,8 +988,12 @@ class ComfortPipeline:
     >>> s = pipe.summary()                                    # doctest: +SKIP
     """
 
-    def __init__(self, config: PipelineConfig | None = None) -> None:
+    def __init__(self, config: PipelineConfig | None = None, window_columns: bool = False) -> None:
+        """``window_columns``: C_C windows come as one :class:`ComfortWindows` per run of windows
+        completed together (columns: the offline analyser's form, no object per window) instead of
+        one :class:`ComfortWindow` each; the same values."""
         self.config = config or PipelineConfig()
+        self.window_columns = window_columns
         self._ch: dict[tuple[str, str], _Channel] = {}
         self._odo = _Odometry()
         self._nva_parts: dict[tuple[str, int], dict[str, BlockResult]] = {}
@@ -995,6 +1034,7 @@ class ComfortPipeline:
         ch = self._ch.get(key)
         if ch is None:
             ch = self._ch[key] = _Channel(self.config, position, kind, self._odo)
+            ch.window_columns = self.window_columns
         if chainage_m is not None:
             ch.odo.push(t, np.asarray(chainage_m))
         # Small messages are held until they complete the current segment: every output (window,

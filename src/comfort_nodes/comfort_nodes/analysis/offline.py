@@ -43,6 +43,11 @@ from comfort_nodes.io.bag_reader import BagOpenError, BagSource, ImuBatch, ReadB
 from comfort_nodes.io.imu_cdr import IMU_MSGTYPE, OdometryArrays
 from comfort_nodes.statistics.welch_kernels import add_periodograms, prepare_segments
 
+try:
+    from comfort_nodes.pipeline import ComfortWindows
+except ImportError:  # pragma: no cover - the stand-in core (load_core) gives no ComfortWindows
+    ComfortWindows = None  # type: ignore[assignment,misc]
+
 SCHEMA_VERSION = "1.0"
 SCHEMA_ID = "comfort-analyze/summary"
 GRAVITY_CHECK_S = 10.0  # seconds of data used to judge the gravity level (units check)
@@ -105,13 +110,15 @@ class _StandInPipeline:
         return {"stand_in": True}
 
 
-def load_core() -> tuple[Callable[[dict[str, Any]], Any], bool]:
-    """Factory ``make(config_dict)`` of a fresh pipeline, and whether it is the stand-in."""
+def load_core(window_columns: bool = False) -> tuple[Callable[[dict[str, Any]], Any], bool]:
+    """Factory ``make(config_dict)`` of a fresh pipeline, and whether it is the stand-in;
+    ``window_columns``: C_C windows as ComfortWindows (the analyser's form; the live monitor takes
+    ComfortWindow objects), the same values."""
     try:
         from comfort_nodes.pipeline import ComfortPipeline, PipelineConfig
     except ImportError:
         return _StandInPipeline, True
-    return (lambda cfg: ComfortPipeline(PipelineConfig.from_dict(cfg))), False
+    return (lambda cfg: ComfortPipeline(PipelineConfig.from_dict(cfg), window_columns=window_columns)), False
 
 
 def nominal_rate_hz(fs_est_hz: float) -> float:
@@ -297,6 +304,25 @@ def _extend_objects(store: RecordStore, objs: list[Any]) -> bool:
     return True
 
 
+_WINDOW_KEYS = ("position", "kind", "index", "t_start_ns", "t_end_ns", "cc_x", "cc_y", "cc_z", "valid", "reasons",
+                "comfort_class", "type")  # record() of a ComfortWindow: its fields in order, then the type
+
+
+def _extend_windows(store: RecordStore, w: Any) -> None:
+    """``store.extend([record(x) for x in w.windows()])`` of a ComfortWindows, from its columns."""
+    k = len(w)
+    if not k:
+        return
+    cc = w.cc_mps2
+    lists: dict[tuple[str, ...], list[str]] = {}  # record() turns a reasons tuple into a list
+    cols = {"position": [w.position] * k, "kind": [w.kind] * k, "index": w.index.tolist(),
+            "t_start_ns": w.t_start_ns.tolist(), "t_end_ns": w.t_end_ns.tolist(), "cc_x": cc[:, 0].tolist(),
+            "cc_y": cc[:, 1].tolist(), "cc_z": cc[:, 2].tolist(), "valid": w.valid.tolist(),
+            "reasons": [lists.setdefault(r, list(r)) for r in w.reasons], "comfort_class": list(w.comfort_class),
+            "type": ["ComfortWindow"] * k}
+    store.extend_columns(_WINDOW_KEYS, cols, k)
+
+
 def _category(rec: dict[str, Any]) -> str:
     t = str(rec.get("type", "")).lower()
     if "nmv" in t or "block" in t:
@@ -453,7 +479,7 @@ class BagAnalyzer:
         self.path = Path(path)
         self.mapping = mapping or Mapping()
         self.progress = progress
-        self._make_core, stand_in = load_core()
+        self._make_core, stand_in = load_core(window_columns=True)
         self.core: Any = None
         self.core_config: dict[str, Any] = dict(self.mapping.pipeline)
         self.res = BagResult(str(self.path), core_stand_in=stand_in, vehicle=self.mapping.vehicle,
@@ -835,6 +861,9 @@ class BagAnalyzer:
         cat_of = self._cat_of
         for o in outs:
             cls = type(o)
+            if cls is ComfortWindows:  # a run of C_C windows in columns: their records without an object each
+                _extend_windows(res.windows, o)
+                continue
             if cls is dict:
                 item: Any = record(o)
                 cat = _category(item)
