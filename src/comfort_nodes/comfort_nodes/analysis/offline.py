@@ -457,8 +457,8 @@ class _Topic:
     queue: list[tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]] = field(default_factory=list)
     queued: int = 0
     rate_checked: bool = False
-    buf_t: npt.NDArray[np.int64] = field(default_factory=lambda: np.empty(0, np.int64))
-    buf_a: npt.NDArray[np.float64] = field(default_factory=lambda: np.empty((0, 3)))
+    recent: list[tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], int]] = field(default_factory=list)
+    """Recent pushed batches (stamps, body-frame acceleration, latest stamp) for the seed 003 averages."""
     pending_peaks: list[tuple[int, str]] = field(default_factory=list)
 
 
@@ -746,41 +746,45 @@ class BagAnalyzer:
         event of this sensor, once the samples up to peak + EVENT_AVERAGE_HALF_WIDTH_S have arrived,
         add its window to the running seed 003 eq. 2 average (events.averaging.average_around_peaks)."""
         if t.size:
-            st.buf_t = np.concatenate([st.buf_t, t]) if st.buf_t.size else t
-            st.buf_a = np.concatenate([st.buf_a, acc]) if st.buf_a.size else acc
+            st.recent.append((t, acc, int(t.max())))
             # the last EVENT_BUFFER_S, and never less than this batch and 2 half widths + 5 s before it (a
-            # read batch longer than the buffer, e.g. one big chunk, must not lose its own events' windows)
-            cut = min(int(st.buf_t[-1]) - int(EVENT_BUFFER_S * 1e9),
+            # read batch longer than the buffer, e.g. one big chunk, must not lose its own events' windows);
+            # whole batches are kept (no copy per push: a sensor without events costs nothing here)
+            cut = min(int(t[-1]) - int(EVENT_BUFFER_S * 1e9),
                       int(t[0]) - int((2 * EVENT_AVERAGE_HALF_WIDTH_S + 5.0) * 1e9))
-            keep = st.buf_t > cut
-            if not keep[0]:
-                k0 = int(np.argmax(keep))
-                if keep[k0:].all():  # increasing stamps: the kept samples are a tail (a slice, no copy)
-                    st.buf_t, st.buf_a = st.buf_t[k0:], st.buf_a[k0:]
-                else:
-                    st.buf_t, st.buf_a = st.buf_t[keep], st.buf_a[keep]
+            while len(st.recent) > 1 and st.recent[0][2] <= cut:
+                st.recent.pop(0)
         for o in outs:
             if type(o).__name__ == "DiscreteEvent" and getattr(o, "kind", st.smap.kind) == st.smap.kind:
                 key = f"{o.kind}.{o.axis}.{o.source}>{o.threshold_mps2:g}"
                 st.pending_peaks.append((int(o.t_peak_ns), key))
-        if not st.pending_peaks or not st.buf_t.size:
+        if not st.pending_peaks or not st.recent:
             return
         hw_ns = int(EVENT_AVERAGE_HALF_WIDTH_S * 1e9)
-        ready = [p for p in st.pending_peaks if final or p[0] + hw_ns <= st.buf_t[-1]]
+        last_t = int(st.recent[-1][0][-1])
+        ready = [p for p in st.pending_peaks if final or p[0] + hw_ns <= last_t]
         if not ready:
             return
         st.pending_peaks = [p for p in st.pending_peaks if p not in ready]
         from comfort_nodes.events.averaging import average_around_peaks
 
-        t0 = int(st.buf_t[0])
-        x = (st.buf_t - t0) / 1e9
+        # the batches around the ready peaks (1 s margin), times from the sensor's first stamp (the same
+        # x whatever was kept)
+        lo, hi = min(p[0] for p in ready) - hw_ns - 10**9, max(p[0] for p in ready) + hw_ns + 10**9
+        near = [(bt, ba) for bt, ba, bmax in st.recent if bmax >= lo and int(bt.min()) <= hi]
+        if not near:
+            return
+        buf_t = np.concatenate([bt for bt, _ in near]) if len(near) > 1 else near[0][0]
+        buf_a = np.concatenate([ba for _, ba in near]) if len(near) > 1 else near[0][1]
+        t0 = int(st.first_t if st.first_t is not None else buf_t[0])
+        x = (buf_t - t0) / 1e9
         step = 1.0 / (st.fs_hz or 200.0)
         for key in dict.fromkeys(k for _, k in ready):
             peaks = np.array([(tp - t0) / 1e9 for tp, k in ready if k == key])
             acc_key = f"{st.smap.position}/{key}"
             agg = self.res.event_averages.setdefault(acc_key, {"sum": None, "sum2": None, "m": 0, "skipped": 0})
             try:
-                r = average_around_peaks(x, st.buf_a, peaks, EVENT_AVERAGE_HALF_WIDTH_S, step=step)
+                r = average_around_peaks(x, buf_a, peaks, EVENT_AVERAGE_HALF_WIDTH_S, step=step)
             except ValueError:  # stamps not increasing in the buffer (reported elsewhere): leave these out
                 agg["skipped"] += int(peaks.size)
                 continue
