@@ -202,12 +202,17 @@ def run(quick: bool) -> list[dict]:
             t = time.perf_counter()
             res = analyze_bag(bag)
             ours = min(ours, time.perf_counter() - t)
-        # CPU time (time.process_time) is the one-core figure and is robust to other load on the machine
-        ours_cpu = float("inf")
-        for _ in range(2):
+        # CPU time (time.process_time) is the one-core figure and is robust to other load on the machine;
+        # the read+decompress floor is timed in the same pairs (alternating), so that both see the same
+        # conditions (the ratio moved by +-15 % with the load of the other core when timed apart)
+        ours_cpu = rd = float("inf")
+        for _ in range(3):
             t = time.process_time()
             analyze_bag(bag)
             ours_cpu = min(ours_cpu, time.process_time() - t)
+            t = time.process_time()
+            read_decompress_only(bag)
+            rd = min(rd, time.process_time() - t)
         rtf = dur / ours_cpu
         rows.append(_row(f"analysis real-time factor, one core ({dur / 60:.0f} min bag; CPU {ours_cpu:.2f} s, wall {ours:.2f} s)",
                          f">= {GOAL_RTF:.0f}x (1 h < {3600 / GOAL_RTF:.1f} s)", rtf, "x real time", None, None,
@@ -219,11 +224,6 @@ def run(quick: bool) -> list[dict]:
         base_s = time.process_time() - t
         rows.append(_row("speed-up vs rosbags deserialise-per-message loop + same core (CPU)", f">= {GOAL_VS_ROSBAGS:.0f}x",
                          base_s / ours_cpu, "x", base_s, base_s / ours_cpu, base_s / ours_cpu >= GOAL_VS_ROSBAGS))
-        rd = float("inf")
-        for _ in range(2):
-            t = time.process_time()
-            read_decompress_only(bag)
-            rd = min(rd, time.process_time() - t)
         rows.append(_row("analysis / read+decompress-only (CPU)", f"<= {GOAL_VS_READ:.0f}x", ours_cpu / rd, "x", rd,
                          ours_cpu / rd, ours_cpu / rd <= GOAL_VS_READ))
         # memory: peak RSS (the CLI child's own VmHWM: scan + every output) on two
@@ -238,14 +238,7 @@ def run(quick: bool) -> list[dict]:
         rows.append(_row("writing tables, figures and report.html", "info", time.perf_counter() - t, "s", None, None, True))
         # fuzz campaign on a short bag with small chunks
         n_fuzz = 100 if quick else 1000
-        ims = []
-        for i, p in enumerate(("front_bogie", "centre", "rear_bogie")):
-            tt, aa = tb.synth_signal(24.0, 200.0, seed=i)
-            ims.append(tb.ImuSeries(f"/imu/{p}", f"imu_{p}", tt, aa))
-        t0 = int(ims[0].t_ns[0])
-        ot = t0 + np.arange(240) * 100_000_000
-        fbag = tb.write_bag(work / "fuzz", ims, (ot, (ot - t0) / 1e9 * 40.0, np.full(240, 40.0)), writer="mcap",
-                            chunk_size=48 * 1024)
+        fbag = tb.standard_bag(work / "fuzz", 24.0, chunk_size=48 * 1024)  # the CI fuzz test's bag
         t = time.perf_counter()
         camp = fz.run_campaign(fbag, work / "fuzzwork", n_fuzz, seed=12345)
         fz_s = time.perf_counter() - t

@@ -13,14 +13,7 @@ from comfort_nodes.analysis import testbags as tb
 
 
 def _bag(path: Path, duration_s: float = 24.0) -> Path:
-    ims = []
-    for i, p in enumerate(("front_bogie", "centre", "rear_bogie")):
-        t, a = tb.synth_signal(duration_s, 200.0, seed=i)
-        ims.append(tb.ImuSeries(f"/imu/{p}", f"imu_{p}", t, a))
-    t0 = int(ims[0].t_ns[0])
-    ot = t0 + np.arange(int(duration_s * 10)) * 100_000_000
-    return tb.write_bag(path, ims, (ot, (ot - t0) / 1e9 * 40.0, np.full(ot.size, 40.0)), writer="mcap",
-                        chunk_size=48 * 1024)
+    return tb.standard_bag(path, duration_s, chunk_size=48 * 1024)
 
 
 def test_corruptions_detected_or_harmless(tmp_path: Path) -> None:

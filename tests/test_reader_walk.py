@@ -21,14 +21,7 @@ pytestmark = pytest.mark.skipif(not native.ChunkReader.available, reason="libzst
 
 
 def _bag(path: Path, chunk_size: int, compression: str = "zstd", duration_s: float = 12.0) -> Path:
-    ims = []
-    for i, p in enumerate(("front_bogie", "centre", "rear_bogie")):
-        t, a = tb.synth_signal(duration_s, 200.0, seed=i)
-        ims.append(tb.ImuSeries(f"/imu/{p}", f"imu_{p}", t, a))
-    t0 = int(ims[0].t_ns[0])
-    ot = t0 + np.arange(int(duration_s * 10)) * 100_000_000
-    return tb.write_bag(path, ims, (ot, (ot - t0) / 1e9 * 40.0, np.full(ot.size, 40.0)), writer="mcap",
-                        chunk_size=chunk_size, compression=compression)
+    return tb.standard_bag(path, duration_s, chunk_size=chunk_size, compression=compression)
 
 
 def _read(path: Path, compiled: bool, monkeypatch: pytest.MonkeyPatch) -> dict[str, Any]:

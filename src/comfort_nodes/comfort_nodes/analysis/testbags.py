@@ -207,8 +207,9 @@ def _write_metadata(p: Path, fname: str, streams: Sequence[tuple[str, str, npt.N
 def standard_bag(path: str | os.PathLike[str], duration_s: float = 60.0, fs_hz: float = 200.0,
                  positions: Sequence[str] = ("front_bogie", "centre", "rear_bogie"), writer: str = "mcap",
                  storage: str = "mcap", speed_mps: float = 40.0, odom_hz: float = 10.0,
-                 seed: int = 0, extra_topics: bool = True) -> Path:
-    """A bag with ``/imu/<position>`` topics (frame ``imu_<position>``) and ``/train/odom``."""
+                 seed: int = 0, extra_topics: bool = True, chunk_size: int = 4 << 20, compression: str = "zstd") -> Path:
+    """A bag with ``/imu/<position>`` topics (frame ``imu_<position>``) and ``/train/odom``
+    (``chunk_size`` and ``compression``: the mcap writer's, see :func:`write_bag`)."""
     imus = []
     for i, pos in enumerate(positions):
         t, a = synth_signal(duration_s, fs_hz, seed=seed + i)
@@ -217,4 +218,5 @@ def standard_bag(path: str | os.PathLike[str], duration_s: float = 60.0, fs_hz: 
     n_o = int(duration_s * odom_hz)
     ot = t0 + (np.arange(n_o) * (1e9 / odom_hz)).round().astype(np.int64)
     odom = (ot, speed_mps * (ot - t0) / 1e9, np.full(n_o, speed_mps)) if odom_hz > 0 else None
-    return write_bag(path, imus, odom, storage=storage, writer=writer, extra_topics=extra_topics)
+    return write_bag(path, imus, odom, storage=storage, writer=writer, extra_topics=extra_topics, chunk_size=chunk_size,
+                     compression=compression)
