@@ -41,3 +41,21 @@ def test_extend_equals_append() -> None:
             b.extend(rows[k : k + step])
             k += step
         assert _same(a, b), case
+
+
+def test_extend_of_equal_values_equals_append() -> None:
+    """Runs whose object column holds one value (the position, the type, an empty reasons list): the
+    one-lookup path of _ObjColumn.extend interns exactly as append does, also for values equal across
+    types (1, 1.0, True), the same NaN object, unhashable values and values seen before."""
+    nan = math.nan
+    cases = [["p"] * 5, [[]] * 4, [["gap"], ["gap"]], [1, 1.0, True], [nan, nan, nan], [{"k": 1}, {"k": 1}],
+             [None] * 3, [("x",), ["x"]], [float("nan"), float("nan")]]
+    for vals in cases:
+        for prefix in ([], [{"o": vals[0]}], [{"o": "q"}, {"o": 7}]):
+            rows = prefix + [{"o": v} for v in vals]
+            a, b = RecordStore(), RecordStore()
+            for r in rows:
+                a.append(r)
+            b.extend(prefix)
+            b.extend([{"o": v} for v in vals])
+            assert _same(a, b), (vals, prefix)

@@ -56,8 +56,23 @@ class _ObjColumn:
         self.codes.append(code)
 
     def extend(self, vals: list[Any]) -> None:
-        """``append`` of each value, interning in one pass when every value is hashable."""
+        """``append`` of each value, interning in one pass when every value is hashable (one lookup
+        when all the values are equal, e.g. the position or the type of a run of records)."""
         index = self.index
+        if len(vals) > 1 and vals.count(vals[0]) == len(vals):
+            v = vals[0]
+            key = tuple(v) if isinstance(v, list) else v
+            try:
+                code = index.get(key)
+            except TypeError:
+                code = -1
+            if code != -1:
+                if code is None:
+                    code = len(self.values)
+                    self.values.append(list(v) if isinstance(v, list) else v)
+                    index[key] = code
+                self.codes.extend(array.array("i", [code]) * len(vals))
+                return
         try:
             keys = [tuple(v) if isinstance(v, list) else v for v in vals]
             codes = [index.get(k, -1) for k in keys]
