@@ -10,7 +10,9 @@ command -v "$PY" >/dev/null 2>&1 || PY=python3
 VENV="$ROOT/.venv"
 
 stamp_of() {
-  cat requirements.txt constraints.txt src/*/setup.py src/*/setup.cfg scripts/setup.sh | sha256sum | cut -d' ' -f1
+  # the C kernels too: a changed _native.c is rebuilt by the editable install below
+  cat requirements.txt constraints.txt src/*/setup.py src/*/setup.cfg scripts/setup.sh \
+    src/comfort_nodes/comfort_nodes/_native.c | sha256sum | cut -d' ' -f1
 }
 
 if [ ! -x "$VENV/bin/python" ]; then

@@ -37,7 +37,11 @@ for _name, _args, _ret in (
     ("ck_prepare_segments", [_P, _I, _I, _P, _I, _I, _P, _P, _P], None),
     ("ck_add_periodograms", [_P, _I, _I, _P, _I, _P, _D, _I], c_int64),
 ):
-    _fn = getattr(_lib, _name)
+    try:
+        _fn = getattr(_lib, _name)
+    except AttributeError as exc:  # pragma: no cover - an extension built from an older _native.c
+        raise ImportError(f"comfort_nodes._native has no {_name}: it was built from an older _native.c; "
+                          "run `bash scripts/setup.sh` (or `pip install -e src/comfort_nodes`) to rebuild it") from exc
     _fn.argtypes, _fn.restype = _args, _ret
 
 
