@@ -70,11 +70,11 @@ def _same(a: dict[str, Any], b: dict[str, Any], what: str) -> None:
                                           np.concatenate([x[k] for x in b[topic]]), err_msg=f"{what} {topic} field {k}")
 
 
-@pytest.mark.parametrize("chunk_size,compression", [(48 * 1024, "zstd"), (4 * 1024, "zstd"), (2 << 20, "zstd"),
-                                                    (48 * 1024, "none"), (48 * 1024, "lz4")])
+@pytest.mark.parametrize("chunk_size,compression", [(48 * 1024, "zstd"), (4 * 1024, "zstd"), (1 << 20, "zstd"),
+                                                    (3 << 20, "zstd"), (48 * 1024, "none"), (48 * 1024, "lz4")])
 def test_walk_reads_what_the_per_chunk_path_reads(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                                   chunk_size: int, compression: str) -> None:
-    bag = _bag(tmp_path / "b", chunk_size, compression)
+    bag = _bag(tmp_path / "b", chunk_size, compression, duration_s=12.0 if chunk_size < 1 << 20 else 60.0)
     fast, slow = _read(bag, True, monkeypatch), _read(bag, False, monkeypatch)
     _same(fast, slow, f"{chunk_size} {compression}")
     assert not fast["issues"] and slow["walked"] == 0
@@ -83,7 +83,7 @@ def test_walk_reads_what_the_per_chunk_path_reads(tmp_path: Path, monkeypatch: p
         assert fast["walked"] == 0  # lz4 chunks: the per-chunk path
     else:
         assert fast["walked"] >= n_chunks - 2, (fast["walked"], n_chunks)  # all but the first (schemas, channels)
-    assert sum(x[1].size for x in fast["/imu/centre"]) == 2400
+    assert sum(x[1].size for x in fast["/imu/centre"]) == (2400 if chunk_size < 1 << 20 else 12000)
 
 
 def test_walk_on_corrupted_bags(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

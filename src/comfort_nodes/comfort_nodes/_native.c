@@ -129,7 +129,7 @@ void ck_scan_records(const uint8_t *buf, int64_t size, int64_t lo, int64_t hi, c
  * Function pointers: ZSTD_decompressDCtx, ZSTD_getFrameContentSize, ZSTD_isError (libzstd) and an
  * ISA-L crc32_gzip_refl(init, buf, len), both looked up by native.py.
  * chunks (ccap, 5): lo, size, file offset, start, end. res: consumed, gused, n, nchunks, k, status,
- * stop, reason (STOP_*). */
+ * stop, reason (STOP_*), and for STOP_ROOM the uncompressed size of the chunk that did not fit. */
 typedef size_t (*zstd_dec_fn)(void *, void *, size_t, const void *, size_t);
 typedef unsigned long long (*zstd_fcs_fn)(const void *, size_t);
 typedef unsigned (*zstd_err_fn)(size_t);
@@ -143,6 +143,7 @@ typedef uint32_t (*crc_fn)(uint32_t, const unsigned char *, uint64_t);
 #define STOP_GROUP_FULL 3
 #define STOP_AFTER_CHUNK 4
 #define STOP_TABLE_FULL 5
+#define STOP_ROOM 6
 
 void ck_read_chunks(const uint8_t *blk, int64_t blen, int64_t file_pos, int64_t file_size,
                     void *dctx, void *f_dec, void *f_fcs, void *f_err, void *f_crc,
@@ -153,7 +154,7 @@ void ck_read_chunks(const uint8_t *blk, int64_t blen, int64_t file_pos, int64_t 
     zstd_fcs_fn fcs = (zstd_fcs_fn)f_fcs;
     zstd_err_fn err = (zstd_err_fn)f_err;
     crc_fn crc32 = (crc_fn)f_crc;
-    int64_t p = 0, nc = 0, k = 0, status = WALK_OK, stop = 0, reason = STOP_BLOCK_END;
+    int64_t p = 0, nc = 0, k = 0, status = WALK_OK, stop = 0, reason = STOP_BLOCK_END, need = 0;
     while (1) {
         if (gused >= gstop) { reason = STOP_GROUP_FULL; break; }
         if (p + 9 > blen) { reason = STOP_BLOCK_END; break; }
@@ -175,10 +176,13 @@ void ck_read_chunks(const uint8_t *blk, int64_t blen, int64_t file_pos, int64_t 
         if (32 + clen + 8 > m) { reason = STOP_CHUNK; break; }
         uint64_t csize = ld64(b, 32 + clen);
         const uint8_t *data = b + 32 + clen + 8;
-        if (csize > (uint64_t)(m - 32 - clen - 8) || usize >= MAX_RECORD || (int64_t)usize > gcap - gused
-            || n + (int64_t)usize / MSG_HEAD + 1 > cap || (int64_t)usize / 9 + 1 > ocap
-            || ld64(b, 0) >> 63 || ld64(b, 8) >> 63) {
+        if (csize > (uint64_t)(m - 32 - clen - 8) || usize >= MAX_RECORD || ld64(b, 0) >> 63 || ld64(b, 8) >> 63) {
             reason = STOP_CHUNK;
+            break;
+        }
+        if ((int64_t)usize > gcap - gused || n + (int64_t)usize / MSG_HEAD + 1 > cap || (int64_t)usize / 9 + 1 > ocap) {
+            reason = STOP_ROOM; /* res[8]: the uncompressed size that needs room */
+            need = (int64_t)usize;
             break;
         }
         uint8_t *dst = gbuf + gused;
@@ -218,6 +222,7 @@ void ck_read_chunks(const uint8_t *blk, int64_t blen, int64_t file_pos, int64_t 
     res[5] = status;
     res[6] = stop;
     res[7] = reason;
+    res[8] = need;
 }
 
 /* rows (8, cap) with n used -> out (8, n) and out_acc (n, 3) by channel id ascending, file order

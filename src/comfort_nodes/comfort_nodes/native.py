@@ -119,7 +119,7 @@ class ScanRows:
         return res[1], res[2], res[3]
 
 
-STOP_BLOCK_END, STOP_RECORD, STOP_CHUNK, STOP_GROUP_FULL, STOP_AFTER_CHUNK, STOP_TABLE_FULL = range(6)
+STOP_BLOCK_END, STOP_RECORD, STOP_CHUNK, STOP_GROUP_FULL, STOP_AFTER_CHUNK, STOP_TABLE_FULL, STOP_ROOM = range(7)
 
 
 def _chunk_codecs() -> tuple[Any, int, int, int, int] | None:
@@ -170,9 +170,11 @@ class ChunkReader:
         self._block_addr = _addr(self.block)
         self.chunks = np.empty((max_chunks, 5), np.int64)
         self._chunks_addr = _addr(self.chunks)
-        self._res = np.zeros(8, np.int64)
+        self._res = np.zeros(9, np.int64)
         self._res_addr = _addr(self._res)
         self._blk_pos, self._blen = -1, 0
+        self.need = 0
+        """After a STOP_ROOM: the uncompressed size of the chunk that did not fit the group buffer."""
 
     def __del__(self) -> None:
         if getattr(self, "_dctx", None):
@@ -193,22 +195,29 @@ class ChunkReader:
             rows._buf, rows._buf_addr = gbuf, _addr(gbuf)
         if rows._decode is not decode:
             rows._decode, rows._decode_addr = decode, _addr(decode)
-        rows.reserve(1 << 20)  # room for one chunk of up to 1 MiB (larger ones: the caller's per-chunk path)
-        for attempt in range(2):
+        rows.reserve(1 << 20)  # room for the records of a chunk of 1 MiB (more on demand: STOP_ROOM below)
+        refill = False
+        for _attempt in range(3):
             off = pos - self._blk_pos
-            if attempt or not 0 <= off < self._blen:  # (re)fill the block from pos
+            if refill or not 0 <= off < self._blen:  # (re)fill the block from pos
                 f.seek(pos)
                 self._blen = f.readinto(self.block) or 0  # type: ignore[attr-defined]
-                self._blk_pos, off = pos, 0
+                self._blk_pos, off, refill = pos, 0, False
             _lib.ck_read_chunks(self._block_addr + off, self._blen - off, pos, self.file_size, self._dctx, *self._fns,
                                 rows._buf_addr, gbuf.shape[0], gused, gstop, rows._decode_addr, rows._rows_addr, rows.cap,
                                 rows._acc_addr, rows.n, rows._others_addr, rows.others.shape[0], self._chunks_addr,
                                 self.chunks.shape[0], self._res_addr)
-            consumed, gused_new, n, nc, k, status, stop, reason = self._res.tolist()
+            consumed, gused_new, n, nc, k, status, stop, reason, self.need = self._res.tolist()
             rows.n = n
-            if consumed or reason != STOP_BLOCK_END or off == 0:
-                return consumed, gused_new, nc, k, status, stop, reason
-        return 0, gused, 0, 0, 0, 0, STOP_BLOCK_END  # pragma: no cover - the second attempt starts at off 0
+            if not consumed and reason == STOP_ROOM and self.need <= gbuf.shape[0] - gused \
+                    and (rows.cap < rows.n + self.need // 31 + 1 or rows.others.shape[0] < self.need // 9 + 1):
+                rows.reserve(self.need)  # a larger chunk than the row table had room for: once more
+                continue
+            if not consumed and reason == STOP_BLOCK_END and off:
+                refill = True  # the record crosses the block's end: read the block from it
+                continue
+            return consumed, gused_new, nc, k, status, stop, reason
+        return 0, gused, 0, 0, 0, 0, STOP_BLOCK_END  # pragma: no cover - each retry removes its cause
 
 
 def group_by_channel(rows: npt.NDArray[np.int64], acc: npt.NDArray[np.float64], n: int

@@ -52,6 +52,7 @@ from comfort_nodes.io.record_kernels import (
     DECODE_ODOMETRY,
     MSG_HEAD,
     MSG_MIN_LEN,
+    STOP_ROOM,
     WALK_HEADER_CUT,
     WALK_OK,
     ChunkReader,
@@ -69,6 +70,7 @@ _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml: metadat
 _OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
 _OP_CHUNK, _OP_MSG_INDEX, _OP_CHUNK_INDEX, _OP_DATA_END = 0x06, 0x07, 0x08, 0x0F
 _OP_STATISTICS = 0x0B
+_MAX_WALK_CHUNK = 256 << 20  # larger chunks are read by the per-chunk path (their own buffer)
 _MAX_RECORD = 1 << 34  # 16 GiB: anything larger is a corrupt length field
 _KNOWN_COMPRESSION = ("", "zstd", "lz4")
 
@@ -403,14 +405,24 @@ class _McapFile:
         per file block) from ``pos``; returns the bytes it consumed, 0 when the record at ``pos`` is
         one for the per-record path (any other record, a bad length, a frame that is not right, ...)."""
         assert self._reader is not None
-        if self._gbuf is None:
-            self._group_slot(1 << 20)  # a new group buffer (GROUP_BYTES + 1 MiB)
-        assert self._gbuf is not None
-        if self._rows is None:
-            self._rows = self._new_rows(self._gbuf.shape[0])
-        consumed, gused, nc, k, status, stop, _reason = self._reader.read(
-            f, pos, self._gbuf, self._group_bytes, GROUP_BYTES, self._decode, self._rows)
+        for room in (1 << 20, 0):
+            if self._gbuf is None:
+                self._group_slot(max(room, self._reader.need))  # a new group buffer (GROUP_BYTES + that)
+            assert self._gbuf is not None
+            if self._rows is None:
+                self._rows = self._new_rows(self._gbuf.shape[0])
+            consumed, gused, nc, k, status, stop, reason = self._reader.read(
+                f, pos, self._gbuf, self._group_bytes, GROUP_BYTES, self._decode, self._rows)
+            if consumed or reason != STOP_ROOM or not room or self._reader.need > _MAX_WALK_CHUNK:
+                break
+            # a chunk larger than the room left in the group buffer: the group so far goes out, and the
+            # next buffer is made large enough for it
+            if self._group:
+                yield from self._flush_group()
+            else:
+                self._gbuf = None
         if nc:
+            assert self._gbuf is not None and self._rows is not None
             table = self._reader.chunks[:nc].tolist()
             self._group.extend((lo, {}, cpos, start, end) for lo, _n, cpos, start, end in table)
             self._group_bytes = gused

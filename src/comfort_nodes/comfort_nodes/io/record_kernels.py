@@ -31,10 +31,10 @@ Why compiled: the numpy path needs a fancy-indexed gather per field and a sort p
 
 from __future__ import annotations
 
-from comfort_nodes.native import ChunkReader, ScanRows, group_by_channel
+from comfort_nodes.native import STOP_ROOM, ChunkReader, ScanRows, group_by_channel
 
 __all__ = ["DECODE_IMU", "DECODE_ODOMETRY", "MSG_HEAD", "MSG_MIN_LEN", "WALK_HEADER_CUT", "WALK_OK", "WALK_OVERRUN",
-           "ChunkReader", "ScanRows", "group_by_channel"]
+           "STOP_ROOM", "ChunkReader", "ScanRows", "group_by_channel"]
 
 MSG_HEAD = 31  # opcode, length, channel_id, sequence, log_time, publish_time
 MSG_MIN_LEN = 22  # a message body without data
