@@ -66,6 +66,7 @@ class Diagnosis:
     pair_rule: dict = field(default_factory=dict)  # the pair rule's evidence (see :func:`pair_evidence`)
     alternative: str | None = None  # the other rigid-body explanation (see :func:`family_alternative`)
     family: dict = field(default_factory=dict)  # rigid_family evidence: {"stage1": ..., "stage2": ...}
+    calibration: dict = field(default_factory=dict)  # a within-tolerance bending retune moved down (see calibration_order)
 
     @property
     def ranking(self) -> list[str]:
@@ -371,14 +372,62 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
         rule = pair_evidence(results[0], pair, pair_red2, noise_floor_density(ctx), pair_tolerance,
                              model_mode_hz(backend))
         combo = pair if rule["named"] else None
+    calib = calibration_order(results, runner_up, param_tolerance, floor, mode_hz)
+    if calib:
+        combo, pair, rule = None, None, {**rule, "named": False, "calibration": calib}
+        say(f"calibration: {calib['key']} retuned within tolerance; {results[0].key} ranked first")
     sig = speed_signature([(meas, base), *[(c.rec, c.base) for c in check_runs]], backend.wheel_radius_m)
     return Diagnosis(meas, base, al, x0, bands, sections, events, before, results, combo, sig, check_runs,
                      getattr(backend, "name", "backend"), getattr(backend, "n_sims", 0) - n0, backend.wheel_radius_m,
-                     runner_up, pair, rule, family_alternative(results, family) if combo is None else None,
-                     {"stage1": family, "stage2": family2, "track_stage1": track1, "track_stage2": track2})
+                     runner_up, pair, rule, family_alternative(results, family) if combo is None and not calib else None,
+                     {"stage1": family, "stage2": family2, "track_stage1": track1, "track_stage2": track2}, calib)
 
 
 WHEEL_FIXED = ("wheel_polygon", "wheel_flat")
+CALIBRATION_MIN_SCORE = 0.01  # the conditional stage's own floor for a ranked candidate (``cond`` above)
+
+
+def is_calibration(c: CandidateResult, tolerance: float, floor_density: float, mode_hz: float | None) -> bool:
+    """The candidate only retunes the first bending mode the user's model already has (``mode_hz``), by less
+    than the model's parameter tolerance: a car-body bending frequency f = (4.730/L)²·sqrt(EI/mu) goes with
+    sqrt(EI/mu), two quantities each known to about ±15 % (and with the payload), so a retune within
+    ±``tolerance`` is model calibration, not an unmodelled effect (the same bound as
+    :func:`tolerance_factor`). Because the bending peak is a narrow resonance (zeta ~0.02), a retune of a
+    few percent moves its bands by many dB and removes much of the band distance: such a calibration can
+    outscore a true effect whose bands sit elsewhere (a soft track's P2 region above 14 Hz, a payload's
+    rigid band), although it is no answer to "what is the model missing"."""
+    return (c.key == "flexible_modes" and mode_hz is not None and bool(c.params)
+            and tolerance_factor(c.key, c.params, tolerance, floor_density, mode_hz) < 0.5)
+
+
+def calibration_order(results: list[CandidateResult], runner_up: list[dict], tolerance: float, floor_density: float,
+                      mode_hz: float | None) -> dict:
+    """Move a within-tolerance bending retune (:func:`is_calibration`) that came first down the ranking, in
+    place: the candidates that the conditional stage (given the retune, i.e. on the calibrated model) fitted
+    *beyond* the model's tolerance (runner-up ``tolerance_factor`` >= 0.5) with a score above
+    CALIBRATION_MIN_SCORE go first, in their conditional order, then the retune, then the rest as they
+    were. Nothing moves when no such candidate exists (the gap is then calibration only). The caller then
+    names the new first alone and places no rigid-body family alternative from the first stage: that
+    stage saw the uncalibrated model, the conditional one already shared the family's score by the same
+    physics (:func:`rigid_family` given the retune). Returns the evidence ({} when not applied)."""
+    if not results or not is_calibration(results[0], tolerance, floor_density, mode_hz):
+        return {}
+    fitted = sorted((u for u in runner_up if u.get("fitted")), key=lambda u: -float(u.get("score", 0.0)))
+    ahead = [u["key"] for u in fitted if float(u.get("tolerance_factor", 0.0)) >= 0.5
+             and float(u.get("score", 0.0)) > CALIBRATION_MIN_SCORE]
+    if not ahead:
+        return {}
+    calib = results[0]
+    by = {r.key: r for r in results}
+    rest = [r for r in results if r.key not in ahead and r.key != calib.key]
+    results[:] = [*[by[k] for k in ahead if k in by], calib, *rest]
+    note = (f"calibration: the model's own bending mode retuned to {calib.params.get('f_hz', float('nan')):.2f} Hz "
+            f"(within ±{100 * tolerance:.0f} % of {mode_hz:.2f} Hz) is model uncertainty; given it, "
+            f"{', '.join(ahead)} fitted beyond tolerance")
+    calib.evidence_against.append(note)
+    results[0].evidence_for.append(note)
+    return {"key": calib.key, "f_hz": float(calib.params.get("f_hz", float("nan"))), "model_mode_hz": mode_hz,
+            "ahead": ahead}
 
 
 def line_credit(lines: LineObjective, band: dict[str, float], sims: dict[str, Recording]) -> dict[str, float]:
