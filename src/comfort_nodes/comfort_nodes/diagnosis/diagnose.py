@@ -330,6 +330,10 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
                                    mode_hz is not None and best.key != "flexible_modes")
             fac2 = {"payload": family2["factor_payload"], "suspension": family2["factor_suspension"]}
             fam_red = max(v[1] for v in fam.values())
+            if len(fam) == 2:
+                fp2, fs2 = family_order(fac2["payload"], fac2["suspension"], fam["payload"][1], fam["suspension"][1])
+                family2["order_by_fit"] = bool((fp2, fs2) != (fac2["payload"], fac2["suspension"]))
+                fac2 = {"payload": fp2, "suspension": fs2}
         fac3, track2 = _track_family_stage2(ctx2, stage2, fam_red if len(fam) == 2 else None, fac2, mode_hz,
                                             param_tolerance, floor)
         for r, ev, fr, red2 in stage2:
@@ -451,6 +455,24 @@ def line_credit(lines: LineObjective, band: dict[str, float], sims: dict[str, Re
     return {k: max(b, red[k] - other) if k in WHEEL_FIXED and k in red else b for k, b in band.items()}
 
 
+def family_order(f_payload: float, f_suspension: float, red_payload: float, red_suspension: float) -> tuple[float, float]:
+    """Which member of the rigid-body family gets the family's higher share: the physics factors
+    (:func:`rigid_family`: k ≈ c and the bending shift) weighted by what each member's own fit removes of
+    the gap, f·max(red, 0). The shares themselves stay the physics' (the family's score relative to the
+    other candidates does not change); only their order can swap. When the physics is undecided (a
+    suspension fit at the edge of payload-like, w ≈ 0.5: factors within a few percent) the member whose
+    fit explains more decides, and a payload's one parameter that removes more than the suspension's two
+    is the more parsimonious explanation (dev forced draw 7/110: payload x1.45 fitted alone removes 0.49,
+    the suspension k x0.75 / c x0.56 0.32, w 0.48: ranked suspension). When the physics is decided
+    (factors 0.25 + 0.75·w apart by up to 4x) the fit must differ by as much to swap them: the 1-D payload
+    fit is biased by the ±15 % model error of the bending frequency it also moves, so it is not the judge
+    alone."""
+    hi, lo = max(f_payload, f_suspension), min(f_payload, f_suspension)
+    if f_payload * max(red_payload, 0.0) >= f_suspension * max(red_suspension, 0.0):
+        return hi, lo
+    return lo, hi
+
+
 def _apply_family(ctx: Context, by_key: dict[str, CandidateResult], bending_informative: bool) -> dict:
     """Stage-1 arbitration of the rigid-body family (:func:`rigid_family`): scale the ranking scores of
     payload and suspension when both were fitted; returns the evidence (empty when not applied)."""
@@ -460,8 +482,10 @@ def _apply_family(ctx: Context, by_key: dict[str, CandidateResult], bending_info
     fam = rigid_family(ctx, float(s.params.get("k_scale", 1.0)), float(s.params.get("c_scale", 1.0)),
                        bending_informative)
     top = max(p.score, s.score)  # one rigid-mode gap, two explanations: the physics shares the family's score
-    p.score = top * fam["factor_payload"]
-    s.score = top * fam["factor_suspension"]
+    fp, fs = family_order(fam["factor_payload"], fam["factor_suspension"], p.fit_reduction, s.fit_reduction)
+    fam["order_by_fit"] = bool((fp, fs) != (fam["factor_payload"], fam["factor_suspension"]))
+    p.score = top * fp
+    s.score = top * fs
     note = (f"rigid-body family: suspension fitted k x{s.params.get('k_scale', 1.0):.2f}, c x{s.params.get('c_scale', 1.0):.2f} "
             f"(payload-like {fam['equivalent']:.2f}: M_eq = 1/sqrt(k·c) = {fam['mass_eq']:.2f}); bending peak moved "
             f"{fam['bend']:+.3f} (log), payload predicts {fam['predicted']:+.3f}: weight of payload {fam['w_payload']:.2f}")
