@@ -66,6 +66,7 @@ class Diagnosis:
     pair_rule: dict = field(default_factory=dict)  # the pair rule's evidence (see :func:`pair_evidence`)
     alternative: str | None = None  # the other rigid-body explanation (see :func:`family_alternative`)
     family: dict = field(default_factory=dict)  # rigid_family evidence: {"stage1": ..., "stage2": ...}
+    calibration: dict = field(default_factory=dict)  # a within-tolerance bending retune moved down (see calibration_order)
 
     @property
     def ranking(self) -> list[str]:
@@ -329,6 +330,10 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
                                    mode_hz is not None and best.key != "flexible_modes")
             fac2 = {"payload": family2["factor_payload"], "suspension": family2["factor_suspension"]}
             fam_red = max(v[1] for v in fam.values())
+            if len(fam) == 2:
+                fp2, fs2 = family_order(fac2["payload"], fac2["suspension"], fam["payload"][1], fam["suspension"][1])
+                family2["order_by_fit"] = bool((fp2, fs2) != (fac2["payload"], fac2["suspension"]))
+                fac2 = {"payload": fp2, "suspension": fs2}
         fac3, track2 = _track_family_stage2(ctx2, stage2, fam_red if len(fam) == 2 else None, fac2, mode_hz,
                                             param_tolerance, floor)
         for r, ev, fr, red2 in stage2:
@@ -371,14 +376,62 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
         rule = pair_evidence(results[0], pair, pair_red2, noise_floor_density(ctx), pair_tolerance,
                              model_mode_hz(backend))
         combo = pair if rule["named"] else None
+    calib = calibration_order(results, runner_up, param_tolerance, floor, mode_hz)
+    if calib:
+        combo, pair, rule = None, None, {**rule, "named": False, "calibration": calib}
+        say(f"calibration: {calib['key']} retuned within tolerance; {results[0].key} ranked first")
     sig = speed_signature([(meas, base), *[(c.rec, c.base) for c in check_runs]], backend.wheel_radius_m)
     return Diagnosis(meas, base, al, x0, bands, sections, events, before, results, combo, sig, check_runs,
                      getattr(backend, "name", "backend"), getattr(backend, "n_sims", 0) - n0, backend.wheel_radius_m,
-                     runner_up, pair, rule, family_alternative(results, family) if combo is None else None,
-                     {"stage1": family, "stage2": family2, "track_stage1": track1, "track_stage2": track2})
+                     runner_up, pair, rule, family_alternative(results, family) if combo is None and not calib else None,
+                     {"stage1": family, "stage2": family2, "track_stage1": track1, "track_stage2": track2}, calib)
 
 
 WHEEL_FIXED = ("wheel_polygon", "wheel_flat")
+CALIBRATION_MIN_SCORE = 0.01  # the conditional stage's own floor for a ranked candidate (``cond`` above)
+
+
+def is_calibration(c: CandidateResult, tolerance: float, floor_density: float, mode_hz: float | None) -> bool:
+    """The candidate only retunes the first bending mode the user's model already has (``mode_hz``), by less
+    than the model's parameter tolerance: a car-body bending frequency f = (4.730/L)²·sqrt(EI/mu) goes with
+    sqrt(EI/mu), two quantities each known to about ±15 % (and with the payload), so a retune within
+    ±``tolerance`` is model calibration, not an unmodelled effect (the same bound as
+    :func:`tolerance_factor`). Because the bending peak is a narrow resonance (zeta ~0.02), a retune of a
+    few percent moves its bands by many dB and removes much of the band distance: such a calibration can
+    outscore a true effect whose bands sit elsewhere (a soft track's P2 region above 14 Hz, a payload's
+    rigid band), although it is no answer to "what is the model missing"."""
+    return (c.key == "flexible_modes" and mode_hz is not None and bool(c.params)
+            and tolerance_factor(c.key, c.params, tolerance, floor_density, mode_hz) < 0.5)
+
+
+def calibration_order(results: list[CandidateResult], runner_up: list[dict], tolerance: float, floor_density: float,
+                      mode_hz: float | None) -> dict:
+    """Move a within-tolerance bending retune (:func:`is_calibration`) that came first down the ranking, in
+    place: the candidates that the conditional stage (given the retune, i.e. on the calibrated model) fitted
+    *beyond* the model's tolerance (runner-up ``tolerance_factor`` >= 0.5) with a score above
+    CALIBRATION_MIN_SCORE go first, in their conditional order, then the retune, then the rest as they
+    were. Nothing moves when no such candidate exists (the gap is then calibration only). The caller then
+    names the new first alone and places no rigid-body family alternative from the first stage: that
+    stage saw the uncalibrated model, the conditional one already shared the family's score by the same
+    physics (:func:`rigid_family` given the retune). Returns the evidence ({} when not applied)."""
+    if not results or not is_calibration(results[0], tolerance, floor_density, mode_hz):
+        return {}
+    fitted = sorted((u for u in runner_up if u.get("fitted")), key=lambda u: -float(u.get("score", 0.0)))
+    ahead = [u["key"] for u in fitted if float(u.get("tolerance_factor", 0.0)) >= 0.5
+             and float(u.get("score", 0.0)) > CALIBRATION_MIN_SCORE]
+    if not ahead:
+        return {}
+    calib = results[0]
+    by = {r.key: r for r in results}
+    rest = [r for r in results if r.key not in ahead and r.key != calib.key]
+    results[:] = [*[by[k] for k in ahead if k in by], calib, *rest]
+    note = (f"calibration: the model's own bending mode retuned to {calib.params.get('f_hz', float('nan')):.2f} Hz "
+            f"(within ±{100 * tolerance:.0f} % of {mode_hz:.2f} Hz) is model uncertainty; given it, "
+            f"{', '.join(ahead)} fitted beyond tolerance")
+    calib.evidence_against.append(note)
+    results[0].evidence_for.append(note)
+    return {"key": calib.key, "f_hz": float(calib.params.get("f_hz", float("nan"))), "model_mode_hz": mode_hz,
+            "ahead": ahead}
 
 
 def line_credit(lines: LineObjective, band: dict[str, float], sims: dict[str, Recording]) -> dict[str, float]:
@@ -402,6 +455,24 @@ def line_credit(lines: LineObjective, band: dict[str, float], sims: dict[str, Re
     return {k: max(b, red[k] - other) if k in WHEEL_FIXED and k in red else b for k, b in band.items()}
 
 
+def family_order(f_payload: float, f_suspension: float, red_payload: float, red_suspension: float) -> tuple[float, float]:
+    """Which member of the rigid-body family gets the family's higher share: the physics factors
+    (:func:`rigid_family`: k ≈ c and the bending shift) weighted by what each member's own fit removes of
+    the gap, f·max(red, 0). The shares themselves stay the physics' (the family's score relative to the
+    other candidates does not change); only their order can swap. When the physics is undecided (a
+    suspension fit at the edge of payload-like, w ≈ 0.5: factors within a few percent) the member whose
+    fit explains more decides, and a payload's one parameter that removes more than the suspension's two
+    is the more parsimonious explanation (dev forced draw 7/110: payload x1.45 fitted alone removes 0.49,
+    the suspension k x0.75 / c x0.56 0.32, w 0.48: ranked suspension). When the physics is decided
+    (factors 0.25 + 0.75·w apart by up to 4x) the fit must differ by as much to swap them: the 1-D payload
+    fit is biased by the ±15 % model error of the bending frequency it also moves, so it is not the judge
+    alone."""
+    hi, lo = max(f_payload, f_suspension), min(f_payload, f_suspension)
+    if f_payload * max(red_payload, 0.0) >= f_suspension * max(red_suspension, 0.0):
+        return hi, lo
+    return lo, hi
+
+
 def _apply_family(ctx: Context, by_key: dict[str, CandidateResult], bending_informative: bool) -> dict:
     """Stage-1 arbitration of the rigid-body family (:func:`rigid_family`): scale the ranking scores of
     payload and suspension when both were fitted; returns the evidence (empty when not applied)."""
@@ -411,8 +482,10 @@ def _apply_family(ctx: Context, by_key: dict[str, CandidateResult], bending_info
     fam = rigid_family(ctx, float(s.params.get("k_scale", 1.0)), float(s.params.get("c_scale", 1.0)),
                        bending_informative)
     top = max(p.score, s.score)  # one rigid-mode gap, two explanations: the physics shares the family's score
-    p.score = top * fam["factor_payload"]
-    s.score = top * fam["factor_suspension"]
+    fp, fs = family_order(fam["factor_payload"], fam["factor_suspension"], p.fit_reduction, s.fit_reduction)
+    fam["order_by_fit"] = bool((fp, fs) != (fam["factor_payload"], fam["factor_suspension"]))
+    p.score = top * fp
+    s.score = top * fs
     note = (f"rigid-body family: suspension fitted k x{s.params.get('k_scale', 1.0):.2f}, c x{s.params.get('c_scale', 1.0):.2f} "
             f"(payload-like {fam['equivalent']:.2f}: M_eq = 1/sqrt(k·c) = {fam['mass_eq']:.2f}); bending peak moved "
             f"{fam['bend']:+.3f} (log), payload predicts {fam['predicted']:+.3f}: weight of payload {fam['w_payload']:.2f}")
