@@ -71,6 +71,7 @@ class ScanRows:
         self._res = np.zeros(4, np.int64)
         self._res_addr = _addr(self._res)
         self.others = np.empty((0, 3), np.int64)
+        self._others_addr = _addr(self.others)
         self._set(np.empty((8, nbytes // 31 + 1), np.int64), np.empty((nbytes // 31 + 1, 3)))
 
     def _set(self, rows: npt.NDArray[np.int64], acc: npt.NDArray[np.float64]) -> None:
