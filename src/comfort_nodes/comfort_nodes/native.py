@@ -99,11 +99,10 @@ class ScanRows:
             self.others = np.empty((nbytes // 9 + 1, 3), np.int64)
             self._others_addr = _addr(self.others)
 
-    def scan(self, buf: npt.NDArray[np.uint8], lo: int, hi: int, decode: npt.NDArray[np.uint8]) -> tuple[int, int, int]:
-        """io.record_kernels.scan_records on ``buf[lo:hi]`` with the channel table ``decode``, appending
-        to the rows (room made first). Returns (k other records, status, stop)."""
-        self.reserve(hi - lo)
-        if buf is not self._buf:  # a new buffer: checked and its address looked up once (the rows keep it alive)
+    def bind(self, buf: npt.NDArray[np.uint8], decode: npt.NDArray[np.uint8]) -> None:
+        """The buffer the rows' offsets point into and the channel table, each checked and its address
+        looked up once while it stays the same (the rows keep the buffer alive)."""
+        if buf is not self._buf:
             _need(buf, np.uint8, 1, "scan_records buf")
             self._buf, self._buf_addr = buf, _addr(buf)
         if decode is not self._decode:
@@ -111,6 +110,12 @@ class ScanRows:
             if decode.shape[0] < 65536:
                 raise ValueError(f"scan_records: decode table of {decode.shape[0]} channel ids (65536 needed)")
             self._decode, self._decode_addr = decode, _addr(decode)
+
+    def scan(self, buf: npt.NDArray[np.uint8], lo: int, hi: int, decode: npt.NDArray[np.uint8]) -> tuple[int, int, int]:
+        """io.record_kernels.scan_records on ``buf[lo:hi]`` with the channel table ``decode``, appending
+        to the rows (room made first). Returns (k other records, status, stop)."""
+        self.reserve(hi - lo)
+        self.bind(buf, decode)
         if not 0 <= lo <= hi <= buf.shape[0]:
             raise ValueError(f"scan_records: bad bounds (lo {lo}, hi {hi}, size {buf.shape[0]})")
         _lib.ck_scan_records(self._buf_addr, buf.shape[0], lo, hi, self._decode_addr, self._rows_addr, self.cap,
@@ -188,14 +193,9 @@ class ChunkReader:
         ``gbuf[gused:]`` and ``rows``, their table in ``self.chunks``. Returns (consumed bytes, new gused,
         chunks, k other records of the last chunk, its walk status, its walk stop, reason). The file
         position of ``f`` is left anywhere: seek before reading it."""
-        _need(gbuf, np.uint8, 1, "read_chunks gbuf")
-        _need(decode, np.uint8, 1, "read_chunks decode")
-        if not 0 <= gused <= gbuf.shape[0] or decode.shape[0] < 65536 or not 0 <= pos <= self.file_size:
+        rows.bind(gbuf, decode)  # the group buffer the chunks go into
+        if not 0 <= gused <= gbuf.shape[0] or not 0 <= pos <= self.file_size:
             raise ValueError(f"read_chunks: bad bounds (pos {pos}, gused {gused}, gbuf {gbuf.shape[0]})")
-        if rows._buf is not gbuf:  # the rows' scan buffer is this group buffer (ScanRows.scan caches its address)
-            rows._buf, rows._buf_addr = gbuf, _addr(gbuf)
-        if rows._decode is not decode:
-            rows._decode, rows._decode_addr = decode, _addr(decode)
         rows.reserve(1 << 20)  # room for the records of a chunk of 1 MiB (more on demand: STOP_ROOM below)
         refill = False
         for _attempt in range(3):

@@ -869,9 +869,7 @@ class _Channel:
         emit = w.key.tolist()
         vl = valid.tolist()
         pos, kind = self.position, self.kind
-        names: dict[int, tuple[str, ...]] = {0: ()}
-        reasons = [(names[f] if f in names else names.setdefault(f, flag_names(f))) if f else (() if v else ("nonfinite",))
-                   for f, v in zip(fl, vl, strict=True)]
+        reasons = [flag_names(f) if f else (() if v else ("nonfinite",)) for f, v in zip(fl, vl, strict=True)]
         classes = [comfort_class_cc(max(r)) if v else "invalid" for r, v in zip(rms, vl, strict=True)]
         if self.window_columns:  # one output for the run, at its first window's place
             out.append((emit[0], 1, 0, ComfortWindows(pos, kind, w.index, w.t_start_ns, w.t_end_ns, w.rms, valid,
