@@ -241,8 +241,22 @@ class _NoCore:
         return {}
 
 
+_JSON_LEAVES = frozenset((str, int, bool, type(None)))
+
+
 def jsonable(obj: Any) -> Any:
     """Nested dataclasses / numpy / tuples as plain JSON types (NaN and inf become None)."""
+    t = type(obj)  # exact-type fast paths for the common leaves and containers (the summary has ~2500 nodes)
+    if t is float:
+        return obj if math.isfinite(obj) else None
+    if t in _JSON_LEAVES:
+        return obj
+    if t is dict:
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if t is list or t is tuple:
+        return [jsonable(v) for v in obj]
+    if t is np.ndarray and (obj.dtype.kind in "iub" or (obj.dtype.kind == "f" and bool(np.isfinite(obj).all()))):
+        return obj.tolist()
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         return {f.name: jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
     if isinstance(obj, dict):

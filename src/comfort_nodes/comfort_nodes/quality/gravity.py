@@ -17,6 +17,7 @@ Two tools:
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Protocol
 
 import numpy as np
@@ -40,6 +41,16 @@ def start_at_steady_state(filt: SteadyStateFilter, x0: float | np.ndarray) -> No
     filt.reset_steady_state(x0)
 
 
+@lru_cache(maxsize=64)
+def _design(order: int, fc_hz: float, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """(sos, sosfilt_zi of sos) of the Butterworth low-pass, read-only (designed once per rate)."""
+    sos = signal.butter(order, fc_hz, btype="low", fs=fs_hz, output="sos")
+    zi = signal.sosfilt_zi(sos)
+    sos.setflags(write=False)
+    zi.setflags(write=False)
+    return sos, zi
+
+
 class LowPassGravity:
     """x − lowpass(x): running gravity (and slow tilt) estimate subtracted, per channel.
 
@@ -51,8 +62,9 @@ class LowPassGravity:
     def __init__(self, fs_hz: float, channels: int, fc_hz: float = 0.1, order: int = 2) -> None:
         if not 0 < fc_hz < fs_hz / 2:
             raise ValueError(f"gravity low-pass fc_hz={fc_hz} must be in (0, fs/2={fs_hz / 2})")
-        self.sos = signal.butter(order, fc_hz, btype="low", fs=fs_hz, output="sos")
-        self._zi_unit = signal.sosfilt_zi(self.sos)  # (n_sections, 2) for a unit step
+        sos, zi = _design(int(order), float(fc_hz), float(fs_hz))
+        self.sos = sos.copy()  # writable: scipy's sosfilt rejects read-only coefficient arrays
+        self._zi_unit = zi  # (n_sections, 2) for a unit step
         self.channels = int(channels)
         self._zi: np.ndarray | None = None
 

@@ -14,6 +14,8 @@ A test checks bit-equality against the public ``sosfilt``.
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numpy.typing import ArrayLike
 from scipy import signal
@@ -23,7 +25,22 @@ try:  # scipy's C kernel behind signal.sosfilt: (sos, x (m, n) C-contiguous, zi 
 except ImportError:  # pragma: no cover - depends on SciPy internals
     _kernel = None
 
-__all__ = ["SosFilter"]
+__all__ = ["SosFilter", "unit_steady_state"]
+
+
+@lru_cache(maxsize=256)
+def _unit_steady_state(coeffs: bytes, n_sections: int) -> np.ndarray:
+    zi = signal.sosfilt_zi(np.frombuffer(coeffs, dtype=np.float64).reshape(n_sections, 6))
+    zi.setflags(write=False)
+    return zi
+
+
+def unit_steady_state(sos: np.ndarray) -> np.ndarray:
+    """``scipy.signal.sosfilt_zi(sos)`` (n_sections, 2): the state of a unit constant input, cached by
+    the coefficients' bytes (the solve costs ~0.4 ms, paid by every filter restarted at a steady state).
+    Read-only; the same array as sosfilt_zi returns."""
+    sos_arr = np.ascontiguousarray(sos, dtype=np.float64)
+    return _unit_steady_state(sos_arr.tobytes(), sos_arr.shape[0])
 
 
 class SosFilter:
@@ -93,7 +110,7 @@ class SosFilter:
         band-limited weighting (zero DC gain) a constant such as gravity then gives no output and
         no start-up transient.
         """
-        zi1 = signal.sosfilt_zi(self._sos)  # (n_sections, 2), for unit constant input
+        zi1 = unit_steady_state(self._sos)  # (n_sections, 2), for unit constant input
         x = np.asarray(x0, dtype=np.float64)
         if not np.all(np.isfinite(x)):
             raise ValueError(f"SosFilter.reset_steady_state: x0 must be finite, got {x0!r}")
