@@ -17,6 +17,7 @@ from comfort_nodes.weighting import (
     digital_response,
     weight,
 )
+from comfort_nodes.weighting.sosfilter import filter_rows
 
 RATES = [200.0, 256.0, 400.0, 500.0, 1000.0, 2000.0, 4096.0]
 
@@ -172,3 +173,28 @@ def test_bit_identical_to_public_sosfilt_and_state_layout() -> None:
     one = SosFilter(sos)
     np.testing.assert_array_equal(one.process(x[:, 0]), signal.sosfilt(sos, x[:, 0]))
     assert one.state is not None and one.state.shape == (sos.shape[0], 2)
+
+
+def test_filter_rows_bit_identical_to_public_sosfilt() -> None:
+    """The axes advanced together in one compiled pass (filter_rows: Wd, Wd, Wb as on a floor sensor,
+    and Wk/Wc/Wp/We of other section counts) equal scipy.signal.sosfilt of each row bit for bit, from
+    rest and from a steady state, over any split, and carry sosfilt's final state."""
+    fs = 200.0
+    rng = np.random.default_rng(11)
+    x = rng.standard_normal((3, 5003)) * 0.5 + np.array([[0.0], [0.3], [9.81]])
+    for names in (("Wd", "Wd", "Wb"), ("Wk", "Wc", "Wp"), ("We",), ("Wb", "Wd")):
+        soses = [design_sos(n, fs) for n in names]
+        xs = x[: len(names)]
+        for steady in (False, True):
+            zi = [signal.sosfilt_zi(s) * xs[i, 0] if steady else np.zeros((s.shape[0], 2)) for i, s in enumerate(soses)]
+            refs = [signal.sosfilt(s, xs[i], zi=zi[i]) for i, s in enumerate(soses)]
+            filters = [SosFilter(s) for s in soses]
+            if steady:
+                for i, f in enumerate(filters):
+                    f.reset_steady_state(xs[i, 0])
+            got = np.concatenate([filter_rows(filters, xs[:, a:b]) for a, b in ((0, 1), (1, 777), (777, 5003))], axis=1)
+            for i in range(len(names)):
+                np.testing.assert_array_equal(got[i], refs[i][0])
+                np.testing.assert_array_equal(filters[i].state, refs[i][1])
+    with pytest.raises(ValueError, match="filter_rows"):
+        filter_rows([SosFilter(design_sos("Wd", fs))], x)

@@ -14,6 +14,8 @@
  *   statistics.iso2631.LinearRunningRms / ExponentialRunningRms.process_ms), their maxima.
  * - ck_prepare_segments / ck_add_periodograms: Welch segments (mean removed, windowed) and the
  *   running sum of one-sided periodograms (scipy.signal.welch's definition; FFT stays in scipy).
+ * - ck_sosfilt_channels: several channels, each through its own second-order sections, advanced
+ *   together (scipy.signal.sosfilt's arithmetic per channel, bit for bit).
  *
  * Little-endian host assumed (checked by native.py). Built without -ffast-math and with
  * -ffp-contract=off so that every addition and multiplication is the IEEE operation written here.
@@ -357,3 +359,74 @@ static struct PyModuleDef native_module = {PyModuleDef_HEAD_INIT, "_native",
                                            "C kernels loaded with ctypes (comfort_nodes.native)", -1, NULL};
 
 PyMODINIT_FUNC PyInit__native(void) { return PyModule_Create(&native_module); }
+
+/* ck_sosfilt_channels: ch (<= 8) channels of x (ch, n) filtered in place, each by its own cascade of
+ * second-order sections (sos[c]: nsec[c] rows of b0 b1 b2 a0 a1 a2, a0 == 1), state zi[c] (nsec[c], 2)
+ * carried. Per channel, sample and section exactly scipy.signal.sosfilt's transposed direct form II
+ * (scipy/signal/_sosfilt.pyx, _sosfilt_float):
+ *     y = b0*x + z0;  z0 = (b1*x - a1*y) + z1;  z1 = b2*x - a2*y
+ * so the output is bit for bit the same as sosfilt's. The channels are advanced together sample by
+ * sample, with each state in a local array: the three independent recurrences overlap in the CPU
+ * instead of running one after the other through memory. */
+#define SOS_MAX_CH 8
+#define SOS_MAX_SEC 8
+void ck_sosfilt_channels(double *x, int64_t ch, int64_t n, const int64_t *sos_ptr, const int64_t *nsec,
+                         const int64_t *zi_ptr) {
+    double c[SOS_MAX_CH][SOS_MAX_SEC][5];
+    double z[SOS_MAX_CH][SOS_MAX_SEC][2];
+    for (int64_t k = 0; k < ch; k++) {
+        const double *sk = (const double *)(intptr_t)sos_ptr[k];
+        const double *zk = (const double *)(intptr_t)zi_ptr[k];
+        for (int64_t s = 0; s < nsec[k]; s++) {
+            c[k][s][0] = sk[6 * s + 0]; c[k][s][1] = sk[6 * s + 1]; c[k][s][2] = sk[6 * s + 2];
+            c[k][s][3] = sk[6 * s + 4]; c[k][s][4] = sk[6 * s + 5];
+            z[k][s][0] = zk[2 * s]; z[k][s][1] = zk[2 * s + 1];
+        }
+    }
+    if (ch == 3 && nsec[0] <= 4 && nsec[1] <= 4 && nsec[2] <= 4) {
+        /* the common case (x, y, z axes): fixed trip counts the compiler unrolls */
+        int64_t n0 = nsec[0], n1 = nsec[1], n2 = nsec[2];
+        double *x0 = x, *x1 = x + n, *x2 = x + 2 * n;
+        for (int64_t i = 0; i < n; i++) {
+            double u0 = x0[i], u1 = x1[i], u2 = x2[i];
+            for (int64_t s = 0; s < 4; s++) {
+                if (s < n0) {
+                    double y = c[0][s][0] * u0 + z[0][s][0];
+                    z[0][s][0] = c[0][s][1] * u0 - c[0][s][3] * y + z[0][s][1];
+                    z[0][s][1] = c[0][s][2] * u0 - c[0][s][4] * y;
+                    u0 = y;
+                }
+                if (s < n1) {
+                    double y = c[1][s][0] * u1 + z[1][s][0];
+                    z[1][s][0] = c[1][s][1] * u1 - c[1][s][3] * y + z[1][s][1];
+                    z[1][s][1] = c[1][s][2] * u1 - c[1][s][4] * y;
+                    u1 = y;
+                }
+                if (s < n2) {
+                    double y = c[2][s][0] * u2 + z[2][s][0];
+                    z[2][s][0] = c[2][s][1] * u2 - c[2][s][3] * y + z[2][s][1];
+                    z[2][s][1] = c[2][s][2] * u2 - c[2][s][4] * y;
+                    u2 = y;
+                }
+            }
+            x0[i] = u0; x1[i] = u1; x2[i] = u2;
+        }
+    } else {
+        for (int64_t i = 0; i < n; i++) {
+            for (int64_t k = 0; k < ch; k++) {
+                double u = x[k * n + i];
+                for (int64_t s = 0; s < nsec[k]; s++) {
+                    double y = c[k][s][0] * u + z[k][s][0];
+                    z[k][s][0] = c[k][s][1] * u - c[k][s][3] * y + z[k][s][1];
+                    z[k][s][1] = c[k][s][2] * u - c[k][s][4] * y;
+                    u = y;
+                }
+                x[k * n + i] = u;
+            }
+        }
+    }
+    for (int64_t k = 0; k < ch; k++) {
+        double *zk = (double *)(intptr_t)zi_ptr[k];
+        for (int64_t s = 0; s < nsec[k]; s++) { zk[2 * s] = z[k][s][0]; zk[2 * s + 1] = z[k][s][1]; }
+    }
+}

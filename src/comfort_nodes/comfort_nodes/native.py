@@ -36,6 +36,7 @@ for _name, _args, _ret in (
     ("ck_running_ms_max", [_P, _I, _I, _P, _P, _I, _P, _P, _D, _D, _P, _P], c_int64),
     ("ck_prepare_segments", [_P, _I, _I, _P, _I, _I, _P, _P, _P], None),
     ("ck_add_periodograms", [_P, _I, _I, _P, _I, _P, _D, _I], c_int64),
+    ("ck_sosfilt_channels", [_P, _I, _I, _P, _P, _P], None),
 ):
     try:
         _fn = getattr(_lib, _name)
@@ -267,6 +268,37 @@ def running_ms_max(x: npt.NDArray[np.float64], ok: npt.NDArray[np.bool_] | None,
     n_ok = _lib.ck_running_ms_max(x.ctypes.data, ch, n, okp, tail.ctypes.data, tail.shape[1], s.ctypes.data,
                                   zi.ctypes.data, float(b0), float(a1), lin.ctypes.data, ex.ctypes.data)
     return lin, ex, int(n_ok)
+
+
+SOS_MAX_CHANNELS = 8
+SOS_MAX_SECTIONS = 8
+
+
+def sosfilt_channels(x: npt.NDArray[np.float64], sos: list[npt.NDArray[np.float64]],
+                     zi: list[npt.NDArray[np.float64]]) -> None:
+    """Filter each row c of ``x`` (ch, n) in place by the second-order sections ``sos[c]``
+    (nsec_c, 6; a0 == 1) from state ``zi[c]`` (nsec_c, 2), which is updated in place: scipy.signal.sosfilt's
+    arithmetic per channel (bit-identical), the channels advanced together (``_native.c:
+    ck_sosfilt_channels``)."""
+    _need(x, np.float64, 2, "sosfilt_channels x")
+    ch, n = x.shape
+    if not 1 <= ch <= SOS_MAX_CHANNELS or len(sos) != ch or len(zi) != ch:
+        raise ValueError(f"sosfilt_channels: {ch} channels (1..{SOS_MAX_CHANNELS}), {len(sos)} sos, {len(zi)} states")
+    nsec = np.empty(ch, np.int64)
+    ps = np.empty(ch, np.int64)
+    pz = np.empty(ch, np.int64)
+    for c in range(ch):
+        s, z = sos[c], zi[c]
+        _need(s, np.float64, 2, "sosfilt_channels sos")
+        if not z.flags.c_contiguous or z.dtype != np.float64 or not z.flags.writeable:
+            raise ValueError("sosfilt_channels: each state must be a writable C-contiguous float64 array")
+        k = s.shape[0]
+        if s.shape[1] != 6 or not 1 <= k <= SOS_MAX_SECTIONS or z.size != 2 * k or np.any(s[:, 3] != 1.0):
+            raise ValueError(f"sosfilt_channels: sos {s.shape} (1..{SOS_MAX_SECTIONS} sections, a0 == 1) "
+                             f"with a state of {z.size} values")
+        nsec[c], ps[c], pz[c] = k, s.ctypes.data, z.ctypes.data
+    if n:
+        _lib.ck_sosfilt_channels(x.ctypes.data, ch, n, ps.ctypes.data, nsec.ctypes.data, pz.ctypes.data)
 
 
 def prepare_segments(x: npt.NDArray[np.float64], starts: npt.NDArray[np.int64], n: int, win: npt.NDArray[np.float64]

@@ -14,6 +14,7 @@ A test checks bit-equality against the public ``sosfilt``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import lru_cache
 
 import numpy as np
@@ -25,7 +26,12 @@ try:  # scipy's C kernel behind signal.sosfilt: (sos, x (m, n) C-contiguous, zi 
 except ImportError:  # pragma: no cover - depends on SciPy internals
     _kernel = None
 
-__all__ = ["SosFilter", "unit_steady_state"]
+try:  # several channels through their own filters in one compiled pass (_native.c: ck_sosfilt_channels)
+    from comfort_nodes.native import SOS_MAX_CHANNELS, SOS_MAX_SECTIONS, sosfilt_channels
+except ImportError:  # pragma: no cover - a source tree whose extension was not built
+    sosfilt_channels = None  # type: ignore[assignment]
+
+__all__ = ["SosFilter", "filter_rows", "unit_steady_state"]
 
 
 @lru_cache(maxsize=256)
@@ -157,3 +163,25 @@ class SosFilter:
         new._k = None if self._k is None else self._k.copy()
         new._ndim = self._ndim
         return new
+
+
+def filter_rows(filters: Sequence[SosFilter], x: ArrayLike) -> np.ndarray:
+    """Row c of ``x`` (channels, n) through ``filters[c]`` (each in the 1-D layout, state carried):
+    ``np.stack([f.process(x[c]) for c, f in enumerate(filters)])`` bit for bit, in one compiled pass
+    over all rows (``native.sosfilt_channels``: scipy.signal.sosfilt's arithmetic per channel, the
+    channels advanced together: ~1.5x faster for the three axes of a sensor)."""
+    xa = np.asarray(x, dtype=np.float64)
+    if xa.ndim != 2 or xa.shape[0] != len(filters):
+        raise ValueError(f"filter_rows: expected a ({len(filters)}, n) block, got shape {xa.shape}")
+    if sosfilt_channels is None or not 1 <= len(filters) <= SOS_MAX_CHANNELS or \
+            any(f._sos.shape[0] > SOS_MAX_SECTIONS or np.any(f._sos[:, 3] != 1.0) for f in filters):
+        return np.stack([f.process(xa[c]) for c, f in enumerate(filters)])
+    for f in filters:
+        if f._k is None:
+            f._k = np.zeros((1, f._sos.shape[0], 2))
+            f._ndim = 1
+        elif f._ndim != 1:
+            raise ValueError("filter_rows: a filter carries a 2-D (n, channels) state; call reset() first")
+    y = np.array(xa, dtype=np.float64, order="C")  # a copy, filtered in place
+    sosfilt_channels(y, [f._sos for f in filters], [f._k for f in filters])  # type: ignore[misc]
+    return y
