@@ -59,3 +59,25 @@ def test_extend_of_equal_values_equals_append() -> None:
             b.extend(prefix)
             b.extend([{"o": v} for v in vals])
             assert _same(a, b), (vals, prefix)
+
+
+def test_extend_columns_of_arrays_equals_lists() -> None:
+    """Numeric columns given as numpy arrays (the analyser's C_C windows) make the same store as the same
+    values given as lists: float64, int64 and bool arrays go into their typed columns as bytes (NaN and
+    -0.0 kept), any other dtype or a column of another type goes through the list path."""
+    rng = np.random.default_rng(3)
+    keys = ("i", "f", "v", "s", "u")
+    for case in range(60):
+        a, b = RecordStore(), RecordStore()
+        for _ in range(4):
+            n = int(rng.integers(1, 9))
+            f = rng.standard_normal(n)
+            f[rng.random(n) < 0.2] = np.nan
+            f[rng.random(n) < 0.1] = -0.0
+            cols = {"i": rng.integers(-2**62, 2**62, n), "f": f, "v": rng.random(n) < 0.5,
+                    "s": ["p"] * n, "u": rng.integers(0, 9, n).astype(np.uint16 if case % 2 else np.float64)}
+            a.extend_columns(keys, {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in cols.items()}, n)
+            b.extend_columns(keys, cols, n)
+        assert _same(a, b), case
+        np.testing.assert_array_equal(a.column("f"), b.column("f"))
+        assert np.array_equal(np.signbit(a.column("f")), np.signbit(b.column("f")))

@@ -19,6 +19,7 @@ from comfort_nodes.statistics.en12299 import (
     PdeConstants,
     comfort_class_cc,
     comfort_class_n,
+    comfort_classes_cc,
     n_mv,
     n_va,
     n_vd,
@@ -78,6 +79,9 @@ def test_comfort_classes(value: float, cls: str) -> None:
 def test_cc_classes() -> None:
     assert [comfort_class_cc(v) for v in (0.1, 0.2, 0.35, 0.4)] == [
         "very comfortable", "comfortable", "medium", "less comfortable"]
+    # the array form: the same class for every value, at and either side of each bound (upper exclusive)
+    vals = [0.0, 0.1, np.nextafter(0.2, 0.0), 0.2, np.nextafter(0.2, 1.0), 0.3, 0.35, 0.4, 7.0, np.inf, -np.inf, np.nan]
+    assert comfort_classes_cc(np.array(vals)) == [comfort_class_cc(float(v)) for v in vals]
 
 
 def test_pipeline_n_mv_of_sines_matches_annex_b() -> None:

@@ -62,6 +62,7 @@ from .statistics.en12299 import (
     PdeConstants,
     comfort_class_cc,
     comfort_class_n,
+    comfort_classes_cc,
     n_mv,
     n_va,
     n_vd,
@@ -88,6 +89,7 @@ DEFAULT_WEIGHTINGS: dict[str, tuple[str, str, str]] = {
 # ----------------------------------------------------------------------------- weighting filters
 # comfort_nodes.weighting (H1): magnitude-matched SOS designs per rate + streaming SosFilter.
 from .weighting import SosFilter, design_sos  # noqa: E402
+from .weighting.sosfilter import filter_rows  # noqa: E402
 
 WEIGHTING_SOURCE = "comfort_nodes.weighting"
 NVA_MAX_LAG_BLOCKS = 288
@@ -726,7 +728,7 @@ class _Channel:
         """Weighted (3, n); NaN at unusable samples, which are never fed to the filters."""
         n = xa.shape[1]
         if usable.all() and not restart.any():
-            return np.stack([f.process(xa[i]) for i, f in enumerate(self.filters)])
+            return filter_rows(self.filters, xa)
         y = np.full_like(xa, np.nan)
         cuts = np.flatnonzero(restart | np.diff(usable.astype(np.int8), prepend=np.int8(usable[0])).astype(bool))
         bounds = [0, *[int(c) for c in cuts if c > 0], n]
@@ -739,8 +741,7 @@ class _Channel:
                         f.reset_steady_state(xa[i, a])
                     else:
                         f.reset()
-            for i, f in enumerate(self.filters):
-                y[i, a:b] = f.process(xa[i, a:b])
+            y[:, a:b] = filter_rows(self.filters, xa[:, a:b])
         return y
 
     def _raw(self, xa: np.ndarray, restart: np.ndarray, usable: np.ndarray) -> dict[int, np.ndarray]:
@@ -861,20 +862,23 @@ class _Channel:
         self.n_valid_windows += int(valid.sum())
         if valid.any():
             self.cc_max = np.maximum(self.cc_max, w.rms[valid].max(axis=0))
+        fl = w.flags.tolist()
+        vl = valid.tolist()
+        pos, kind = self.position, self.kind
+        reasons = [flag_names(f) if f else (() if v else ("nonfinite",)) for f, v in zip(fl, vl, strict=True)]
+        if not np.any(valid & ~np.isfinite(w.rms).all(axis=1)):  # max of finite values: np.max == max
+            classes = comfort_classes_cc(np.where(valid, w.rms.max(axis=1), np.nan))
+        else:
+            classes = [comfort_class_cc(max(r)) if v else "invalid" for r, v in zip(w.rms.tolist(), vl, strict=True)]
+        if self.window_columns:  # one output for the run, at its first window's place
+            out.append((int(w.key[0]), 1, 0, ComfortWindows(pos, kind, w.index, w.t_start_ns, w.t_end_ns, w.rms, valid,
+                                                            tuple(reasons), tuple(classes))))
+            return
         rms = w.rms.tolist()
         idx = w.index.tolist()
         t0 = w.t_start_ns.tolist()
         t1 = w.t_end_ns.tolist()
-        fl = w.flags.tolist()
         emit = w.key.tolist()
-        vl = valid.tolist()
-        pos, kind = self.position, self.kind
-        reasons = [flag_names(f) if f else (() if v else ("nonfinite",)) for f, v in zip(fl, vl, strict=True)]
-        classes = [comfort_class_cc(max(r)) if v else "invalid" for r, v in zip(rms, vl, strict=True)]
-        if self.window_columns:  # one output for the run, at its first window's place
-            out.append((emit[0], 1, 0, ComfortWindows(pos, kind, w.index, w.t_start_ns, w.t_end_ns, w.rms, valid,
-                                                      tuple(reasons), tuple(classes))))
-            return
         for k in range(len(w)):
             r = rms[k]
             out.append((emit[k], 1, 0, ComfortWindow(pos, kind, idx[k], t0[k], t1[k], r[0], r[1], r[2], vl[k],

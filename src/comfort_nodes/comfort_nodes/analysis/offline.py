@@ -329,9 +329,10 @@ def _extend_windows(store: RecordStore, w: Any) -> None:
         return
     cc = w.cc_mps2
     lists: dict[tuple[str, ...], list[str]] = {}  # record() turns a reasons tuple into a list
-    cols = {"position": [w.position] * k, "kind": [w.kind] * k, "index": w.index.tolist(),
-            "t_start_ns": w.t_start_ns.tolist(), "t_end_ns": w.t_end_ns.tolist(), "cc_x": cc[:, 0].tolist(),
-            "cc_y": cc[:, 1].tolist(), "cc_z": cc[:, 2].tolist(), "valid": w.valid.tolist(),
+    cols = {"position": [w.position] * k, "kind": [w.kind] * k, "index": np.asarray(w.index, np.int64),
+            "t_start_ns": np.asarray(w.t_start_ns, np.int64), "t_end_ns": np.asarray(w.t_end_ns, np.int64),
+            "cc_x": np.ascontiguousarray(cc[:, 0]), "cc_y": np.ascontiguousarray(cc[:, 1]),
+            "cc_z": np.ascontiguousarray(cc[:, 2]), "valid": np.asarray(w.valid, np.bool_),
             "reasons": [lists.setdefault(r, list(r)) for r in w.reasons], "comfort_class": list(w.comfort_class),
             "type": ["ComfortWindow"] * k}
     store.extend_columns(_WINDOW_KEYS, cols, k)

@@ -31,6 +31,10 @@ class _Missing:
 _MISSING = _Missing()
 
 
+_ARRAY_TYPECODE = {np.dtype(np.float64).str: "d", np.dtype(np.int64).str: "q", np.dtype(np.bool_).str: "b"}
+"""numpy dtype -> the typed column (array.array) that holds the same bytes: float64, int64, bool as signed char."""
+
+
 class _ObjColumn:
     """Interned object column: codes (int32) into a table of distinct values."""
 
@@ -174,13 +178,15 @@ class RecordStore(Sequence[dict[str, Any]]):
             return
         self.extend_columns(keys, {key: [r[key] for r in rows] for key in keys}, len(rows))
 
-    def extend_columns(self, keys: Sequence[str], cols: dict[str, list[Any]], n: int) -> None:
-        """``extend`` of ``n`` rows given as columns: row i is ``{key: cols[key][i] for key in keys}``
+    def extend_columns(self, keys: Sequence[str], cols: dict[str, Any], n: int) -> None:
+        """``extend`` of ``n`` rows given as columns (lists, or 1-D numpy arrays for numeric columns, which go
+        into a typed column as their bytes): row i is ``{key: cols[key][i] for key in keys}``
         (the same store as ``append`` of each row, without building the rows when their keys are the store's)."""
         if n <= 0:
             return
         keys = tuple(keys)
         if self._n == 0 and not self._cols:
+            cols = {key: v.tolist() if isinstance(v, np.ndarray) else v for key, v in cols.items()}
             self.append({key: cols[key][0] for key in keys})  # creates the columns with their types
             if n == 1:
                 return
@@ -197,6 +203,11 @@ class RecordStore(Sequence[dict[str, Any]]):
                 col.extend(vals)
                 continue
             tc = col.typecode
+            if isinstance(vals, np.ndarray):  # a numeric array into its typed column as raw bytes
+                if vals.ndim == 1 and _ARRAY_TYPECODE.get(vals.dtype.str) == tc:
+                    col.frombytes(vals.tobytes())
+                    continue
+                vals = vals.tolist()
             if set(map(type, vals)) == {bool if tc == "b" else (int if tc == "q" else float)} and (
                     tc != "q" or (-(2**63) <= min(vals) and max(vals) < 2**63)):
                 col.extend(vals)  # type: ignore[arg-type]

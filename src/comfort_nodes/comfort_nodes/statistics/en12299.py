@@ -34,7 +34,7 @@ from .percentile import LogHistogram, percentile
 from .window_rms import WindowBatch
 
 __all__ = [
-    "N_CLASSES", "CC_CLASSES", "comfort_class_n", "comfort_class_cc", "n_mv", "n_va", "n_vd",
+    "N_CLASSES", "CC_CLASSES", "comfort_class_n", "comfort_class_cc", "comfort_classes_cc", "n_mv", "n_va", "n_vd",
     "PdeConstants", "PctConstants", "PDE_DEFAULT", "PCT_STANDING", "PCT_SEATED", "p_de", "p_ct",
     "BlockResult", "MeanComfort", "RUN_EXACT_CAP_WINDOWS", "RUN_HIST_RANGE_MPS2",
 ]
@@ -68,6 +68,16 @@ def comfort_class_n(n: float) -> str:
 def comfort_class_cc(cc_mps2: float) -> str:
     """Class of a continuous comfort value C_C (m/s²)."""
     return _classify(cc_mps2, CC_CLASSES)
+
+
+def comfort_classes_cc(cc_mps2: np.ndarray) -> list[str]:
+    """:func:`comfort_class_cc` of each value of a 1-D array (one searchsorted over the scale's bounds)."""
+    v = np.asarray(cc_mps2, dtype=np.float64)
+    names = tuple(name for _, name in CC_CLASSES) + ("invalid",)
+    bounds = np.array([upper for upper, _ in CC_CLASSES[:-1]])
+    code = np.searchsorted(bounds, v, side="right")  # value < upper -> that class (upper exclusive)
+    code[~np.isfinite(v)] = len(names) - 1
+    return [names[c] for c in code.tolist()]
 
 
 def n_mv(a_xp95: float, a_yp95: float, a_zp95: float) -> float:
