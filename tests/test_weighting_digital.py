@@ -17,7 +17,7 @@ from comfort_nodes.weighting import (
     digital_response,
     weight,
 )
-from comfort_nodes.weighting.sosfilter import filter_rows
+from comfort_nodes.weighting.sosfilter import FilterRows
 
 RATES = [200.0, 256.0, 400.0, 500.0, 1000.0, 2000.0, 4096.0]
 
@@ -176,7 +176,7 @@ def test_bit_identical_to_public_sosfilt_and_state_layout() -> None:
 
 
 def test_filter_rows_bit_identical_to_public_sosfilt() -> None:
-    """The axes advanced together in one compiled pass (filter_rows: Wd, Wd, Wb as on a floor sensor,
+    """The axes advanced together in one compiled pass (FilterRows: Wd, Wd, Wb as on a floor sensor,
     and Wk/Wc/Wp/We of other section counts) equal scipy.signal.sosfilt of each row bit for bit, from
     rest and from a steady state, over any split, and carry sosfilt's final state."""
     fs = 200.0
@@ -192,9 +192,14 @@ def test_filter_rows_bit_identical_to_public_sosfilt() -> None:
             if steady:
                 for i, f in enumerate(filters):
                     f.reset_steady_state(xs[i, 0])
-            got = np.concatenate([filter_rows(filters, xs[:, a:b]) for a, b in ((0, 1), (1, 777), (777, 5003))], axis=1)
+            rows = FilterRows(filters)
+            got = np.concatenate([rows.process(xs[:, a:b]) for a, b in ((0, 1), (1, 777), (777, 5003))], axis=1)
             for i in range(len(names)):
                 np.testing.assert_array_equal(got[i], refs[i][0])
                 np.testing.assert_array_equal(filters[i].state, refs[i][1])
-    with pytest.raises(ValueError, match="filter_rows"):
-        filter_rows([SosFilter(design_sos("Wd", fs))], x)
+            # a state replaced between blocks (a restart at a steady state) is picked up
+            filters[0].reset_steady_state(xs[0, -1])
+            zr = filters[0].state
+            np.testing.assert_array_equal(rows.process(xs[:, :300])[0], signal.sosfilt(soses[0], xs[0, :300], zi=zr)[0])
+    with pytest.raises(ValueError, match="FilterRows"):
+        FilterRows([SosFilter(design_sos("Wd", fs))]).process(x)

@@ -274,31 +274,49 @@ SOS_MAX_CHANNELS = 8
 SOS_MAX_SECTIONS = 8
 
 
-def sosfilt_channels(x: npt.NDArray[np.float64], sos: list[npt.NDArray[np.float64]],
-                     zi: list[npt.NDArray[np.float64]]) -> None:
-    """Filter each row c of ``x`` (ch, n) in place by the second-order sections ``sos[c]``
-    (nsec_c, 6; a0 == 1) from state ``zi[c]`` (nsec_c, 2), which is updated in place: scipy.signal.sosfilt's
-    arithmetic per channel (bit-identical), the channels advanced together (``_native.c:
-    ck_sosfilt_channels``)."""
-    _need(x, np.float64, 2, "sosfilt_channels x")
-    ch, n = x.shape
-    if not 1 <= ch <= SOS_MAX_CHANNELS or len(sos) != ch or len(zi) != ch:
-        raise ValueError(f"sosfilt_channels: {ch} channels (1..{SOS_MAX_CHANNELS}), {len(sos)} sos, {len(zi)} states")
-    nsec = np.empty(ch, np.int64)
-    ps = np.empty(ch, np.int64)
-    pz = np.empty(ch, np.int64)
-    for c in range(ch):
-        s, z = sos[c], zi[c]
-        _need(s, np.float64, 2, "sosfilt_channels sos")
-        if not z.flags.c_contiguous or z.dtype != np.float64 or not z.flags.writeable:
-            raise ValueError("sosfilt_channels: each state must be a writable C-contiguous float64 array")
-        k = s.shape[0]
-        if s.shape[1] != 6 or not 1 <= k <= SOS_MAX_SECTIONS or z.size != 2 * k or np.any(s[:, 3] != 1.0):
-            raise ValueError(f"sosfilt_channels: sos {s.shape} (1..{SOS_MAX_SECTIONS} sections, a0 == 1) "
-                             f"with a state of {z.size} values")
-        nsec[c], ps[c], pz[c] = k, s.ctypes.data, z.ctypes.data
-    if n:
-        _lib.ck_sosfilt_channels(x.ctypes.data, ch, n, ps.ctypes.data, nsec.ctypes.data, pz.ctypes.data)
+class SosChannels:
+    """Several channels, each through its own second-order sections (``sos[c]`` (nsec_c, 6), a0 == 1),
+    filtered in place in one call (``_native.c: ck_sosfilt_channels``: scipy.signal.sosfilt's arithmetic
+    per channel, bit-identical; the channels advanced together). Coefficients are checked and their
+    addresses taken once; the states' addresses are looked up again only when a state array is replaced
+    (a live push of one segment costs a few us, not the ~60 us of per-call checks and lookups)."""
+
+    def __init__(self, sos: list[npt.NDArray[np.float64]]) -> None:
+        ch = len(sos)
+        if not 1 <= ch <= SOS_MAX_CHANNELS:
+            raise ValueError(f"SosChannels: {ch} channels (1..{SOS_MAX_CHANNELS})")
+        self._sos = [np.array(s, dtype=np.float64, order="C") for s in sos]  # own copies: addresses stay valid
+        for s in self._sos:
+            if s.ndim != 2 or s.shape[1] != 6 or not 1 <= s.shape[0] <= SOS_MAX_SECTIONS or np.any(s[:, 3] != 1.0):
+                raise ValueError(f"SosChannels: sos {s.shape} (1..{SOS_MAX_SECTIONS} sections of 6, a0 == 1)")
+        self.channels = ch
+        self.sections = tuple(int(s.shape[0]) for s in self._sos)
+        self._nsec = np.array(self.sections, np.int64)
+        self._ps = np.array([_addr(s) for s in self._sos], np.int64)
+        self._pz = np.zeros(ch, np.int64)
+        self._zi: list[Any] = [None] * ch
+        self._args = (_addr(self._ps), _addr(self._nsec), _addr(self._pz))
+
+    def run(self, x: npt.NDArray[np.float64], zi: list[npt.NDArray[np.float64]]) -> None:
+        """Filter the rows of ``x`` (channels, n; C-contiguous float64, modified) from the states ``zi[c]``
+        (nsec_c x 2 float64, C-contiguous, updated in place)."""
+        if type(x) is not np.ndarray or x.dtype != np.float64 or x.ndim != 2 or x.shape[0] != self.channels \
+                or not x.flags.c_contiguous or not x.flags.writeable:
+            raise ValueError(f"SosChannels.run: x must be a writable C-contiguous float64 ({self.channels}, n) "
+                             f"array, got {getattr(x, 'dtype', type(x))} shape {getattr(x, 'shape', None)}")
+        cached = self._zi
+        for c in range(self.channels):
+            z = zi[c]
+            if z is not cached[c]:
+                if type(z) is not np.ndarray or z.dtype != np.float64 or z.size != 2 * self.sections[c] \
+                        or not z.flags.c_contiguous or not z.flags.writeable:
+                    raise ValueError(f"SosChannels.run: state {c} must be a writable C-contiguous float64 array "
+                                     f"of {2 * self.sections[c]} values")
+                self._pz[c] = _addr(z)
+                cached[c] = z
+        if x.shape[1]:
+            ps, ns, pz = self._args
+            _lib.ck_sosfilt_channels(x.ctypes.data, self.channels, x.shape[1], ps, ns, pz)
 
 
 def prepare_segments(x: npt.NDArray[np.float64], starts: npt.NDArray[np.int64], n: int, win: npt.NDArray[np.float64]

@@ -89,7 +89,7 @@ DEFAULT_WEIGHTINGS: dict[str, tuple[str, str, str]] = {
 # ----------------------------------------------------------------------------- weighting filters
 # comfort_nodes.weighting (H1): magnitude-matched SOS designs per rate + streaming SosFilter.
 from .weighting import SosFilter, design_sos  # noqa: E402
-from .weighting.sosfilter import filter_rows  # noqa: E402
+from .weighting.sosfilter import FilterRows  # noqa: E402
 
 WEIGHTING_SOURCE = "comfort_nodes.weighting"
 NVA_MAX_LAG_BLOCKS = 288
@@ -645,6 +645,7 @@ class _Channel:
         fs = cfg.fs_hz
         self.weightings = tuple(cfg.weightings.get(kind, DEFAULT_WEIGHTINGS[kind]))
         self.filters = [SosFilter(design_sos(w, fs)) for w in self.weightings]
+        self.rows = FilterRows(self.filters)
         self.checker = SampleChecker(SampleCheckConfig(
             fs, cfg.gap_factor, cfg.jitter_tol, cfg.rate_tol, samples_per(cfg.rate_window_s, fs, "rate_window_s"),
             cfg.settle_s, cfg.saturation_mps2))
@@ -728,7 +729,7 @@ class _Channel:
         """Weighted (3, n); NaN at unusable samples, which are never fed to the filters."""
         n = xa.shape[1]
         if usable.all() and not restart.any():
-            return filter_rows(self.filters, xa)
+            return self.rows.process(xa)
         y = np.full_like(xa, np.nan)
         cuts = np.flatnonzero(restart | np.diff(usable.astype(np.int8), prepend=np.int8(usable[0])).astype(bool))
         bounds = [0, *[int(c) for c in cuts if c > 0], n]
@@ -741,7 +742,7 @@ class _Channel:
                         f.reset_steady_state(xa[i, a])
                     else:
                         f.reset()
-            y[:, a:b] = filter_rows(self.filters, xa[:, a:b])
+            y[:, a:b] = self.rows.process(xa[:, a:b])
         return y
 
     def _raw(self, xa: np.ndarray, restart: np.ndarray, usable: np.ndarray) -> dict[int, np.ndarray]:

@@ -27,11 +27,11 @@ except ImportError:  # pragma: no cover - depends on SciPy internals
     _kernel = None
 
 try:  # several channels through their own filters in one compiled pass (_native.c: ck_sosfilt_channels)
-    from comfort_nodes.native import SOS_MAX_CHANNELS, SOS_MAX_SECTIONS, sosfilt_channels
+    from comfort_nodes.native import SOS_MAX_CHANNELS, SOS_MAX_SECTIONS, SosChannels
 except ImportError:  # pragma: no cover - a source tree whose extension was not built
-    sosfilt_channels = None  # type: ignore[assignment]
+    SosChannels = None  # type: ignore[assignment,misc]
 
-__all__ = ["SosFilter", "filter_rows", "unit_steady_state"]
+__all__ = ["FilterRows", "SosFilter", "unit_steady_state"]
 
 
 @lru_cache(maxsize=256)
@@ -165,23 +165,33 @@ class SosFilter:
         return new
 
 
-def filter_rows(filters: Sequence[SosFilter], x: ArrayLike) -> np.ndarray:
-    """Row c of ``x`` (channels, n) through ``filters[c]`` (each in the 1-D layout, state carried):
+class FilterRows:
+    """Row c of a (channels, n) block through ``filters[c]`` (each in the 1-D layout, state carried):
     ``np.stack([f.process(x[c]) for c, f in enumerate(filters)])`` bit for bit, in one compiled pass
-    over all rows (``native.sosfilt_channels``: scipy.signal.sosfilt's arithmetic per channel, the
-    channels advanced together: ~1.5x faster for the three axes of a sensor)."""
-    xa = np.asarray(x, dtype=np.float64)
-    if xa.ndim != 2 or xa.shape[0] != len(filters):
-        raise ValueError(f"filter_rows: expected a ({len(filters)}, n) block, got shape {xa.shape}")
-    if sosfilt_channels is None or not 1 <= len(filters) <= SOS_MAX_CHANNELS or \
-            any(f._sos.shape[0] > SOS_MAX_SECTIONS or np.any(f._sos[:, 3] != 1.0) for f in filters):
-        return np.stack([f.process(xa[c]) for c, f in enumerate(filters)])
-    for f in filters:
-        if f._k is None:
-            f._k = np.zeros((1, f._sos.shape[0], 2))
-            f._ndim = 1
-        elif f._ndim != 1:
-            raise ValueError("filter_rows: a filter carries a 2-D (n, channels) state; call reset() first")
-    y = np.array(xa, dtype=np.float64, order="C")  # a copy, filtered in place
-    sosfilt_channels(y, [f._sos for f in filters], [f._k for f in filters])  # type: ignore[misc]
-    return y
+    over all rows (``native.SosChannels``: scipy.signal.sosfilt's arithmetic per channel, the channels
+    advanced together: ~1.5x faster for the three axes of a sensor). The filters keep their own state
+    (``state``, ``reset``, ``reset_steady_state`` and ``process`` work on them as before)."""
+
+    def __init__(self, filters: Sequence[SosFilter]) -> None:
+        self.filters = tuple(filters)
+        fast = SosChannels is not None and 1 <= len(self.filters) <= SOS_MAX_CHANNELS and all(
+            f._sos.shape[0] <= SOS_MAX_SECTIONS and bool(np.all(f._sos[:, 3] == 1.0)) for f in self.filters)
+        self._bank = SosChannels([f._sos for f in self.filters]) if fast else None
+
+    def process(self, x: ArrayLike) -> np.ndarray:
+        """Filter one (channels, n) block; returns a new float64 (channels, n) array."""
+        xa = np.asarray(x, dtype=np.float64)
+        filters = self.filters
+        if xa.ndim != 2 or xa.shape[0] != len(filters):
+            raise ValueError(f"FilterRows.process: expected a ({len(filters)}, n) block, got shape {xa.shape}")
+        if self._bank is None:
+            return np.stack([f.process(xa[c]) for c, f in enumerate(filters)])
+        for f in filters:
+            if f._k is None:
+                f._k = np.zeros((1, f._sos.shape[0], 2))
+                f._ndim = 1
+            elif f._ndim != 1:
+                raise ValueError("FilterRows.process: a filter carries a 2-D (n, channels) state; call reset() first")
+        y = np.array(xa, dtype=np.float64, order="C")  # a copy, filtered in place
+        self._bank.run(y, [f._k for f in filters])  # type: ignore[misc]
+        return y
