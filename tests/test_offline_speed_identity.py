@@ -62,7 +62,7 @@ def test_welch_push_equals_reference(nperseg: int, seed: int) -> None:
         ref.push(x[pos : pos + step])
         pos += step
     assert new.count == ref.count > 0
-    # the per-segment mean is a sequential sum (welch_kernels.prepare_segments), the reference's np.mean a
+    # the per-segment mean is a four-way fixed-order sum (welch_kernels.prepare_segments), the reference's np.mean a
     # pairwise one, and |X|^2 is re^2 + im^2 there, hypot(re, im)^2 here: last bits only (the mean's leak
     # into the bins next to DC)
     assert np.allclose(new.acc, ref.acc, rtol=1e-12, atol=1e-13 * float(ref.acc.max()))

@@ -321,12 +321,17 @@ void ck_prepare_segments(const double *x, int64_t ch, int64_t m, const int64_t *
         good[j] = 1;
         for (int64_t a = 0; a < ch; a++) {
             const double *xs = x + a * m + starts[j];
-            double tot = 0.0;
-            for (int64_t i = 0; i < n; i++) tot += xs[i];
+            /* four running partial sums (the add latency, not the loads, bounds a single one), combined
+             * as (s0 + s1) + (s2 + s3), then the last n % 4 samples in order */
+            double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+            int64_t i = 0;
+            for (; i + 4 <= n; i += 4) { s0 += xs[i]; s1 += xs[i + 1]; s2 += xs[i + 2]; s3 += xs[i + 3]; }
+            double tot = (s0 + s1) + (s2 + s3);
+            for (; i < n; i++) tot += xs[i];
             if (!isfinite(tot)) good[j] = 0;
             double mean = tot / (double)n;
             double *o = out + (j * ch + a) * n;
-            for (int64_t i = 0; i < n; i++) o[i] = (xs[i] - mean) * win[i];
+            for (i = 0; i < n; i++) o[i] = (xs[i] - mean) * win[i];
         }
     }
 }
