@@ -203,16 +203,22 @@ def run(quick: bool) -> list[dict]:
             res = analyze_bag(bag)
             ours = min(ours, time.perf_counter() - t)
         # CPU time (time.process_time) is the one-core figure and is robust to other load on the machine;
-        # the read+decompress floor is timed in the same pairs (alternating), so that both see the same
-        # conditions (the ratio moved by +-15 % with the load of the other core when timed apart)
-        ours_cpu = rd = float("inf")
-        for _ in range(3):
+        # the read+decompress floor is timed right after each analysis, and the ratio is the median of the
+        # pairs' ratios: the VM's speed drifts by up to 1.6x within minutes, and a ratio of two minima
+        # taken in different moments moved by +-15 % (2.7-4.3 in one run of 3 pairs)
+        pairs: list[tuple[float, float]] = []
+        for _ in range(5):
             t = time.process_time()
             analyze_bag(bag)
-            ours_cpu = min(ours_cpu, time.process_time() - t)
+            a = time.process_time() - t
             t = time.process_time()
             read_decompress_only(bag)
-            rd = min(rd, time.process_time() - t)
+            pairs.append((a, time.process_time() - t))
+        ours_cpu = min(a for a, _ in pairs)
+        rd = min(r for _, r in pairs)
+        ratio = float(np.median([a / r for a, r in pairs]))
+        print("analysis / read+decompress per pair: " + ", ".join(f"{a:.3f}/{r:.3f} = {a / r:.2f}" for a, r in pairs),
+              flush=True)
         rtf = dur / ours_cpu
         rows.append(_row(f"analysis real-time factor, one core ({dur / 60:.0f} min bag; CPU {ours_cpu:.2f} s, wall {ours:.2f} s)",
                          f">= {GOAL_RTF:.0f}x (1 h < {3600 / GOAL_RTF:.1f} s)", rtf, "x real time", None, None,
@@ -224,8 +230,8 @@ def run(quick: bool) -> list[dict]:
         base_s = time.process_time() - t
         rows.append(_row("speed-up vs rosbags deserialise-per-message loop + same core (CPU)", f">= {GOAL_VS_ROSBAGS:.0f}x",
                          base_s / ours_cpu, "x", base_s, base_s / ours_cpu, base_s / ours_cpu >= GOAL_VS_ROSBAGS))
-        rows.append(_row("analysis / read+decompress-only (CPU)", f"<= {GOAL_VS_READ:.0f}x", ours_cpu / rd, "x", rd,
-                         ours_cpu / rd, ours_cpu / rd <= GOAL_VS_READ))
+        rows.append(_row("analysis / read+decompress-only (CPU; median of 5 back-to-back pairs)", f"<= {GOAL_VS_READ:.0f}x",
+                         ratio, "x", rd, ratio, ratio <= GOAL_VS_READ))
         # memory: peak RSS (the CLI child's own VmHWM: scan + every output) on two
         # real recorder-layout bags of different size (bench_bigbag's writer), the slope between them per
         # GB, extrapolated to 10 GB; and the figure measured on a real 10 GB bag by bench_bigbag, if any
