@@ -27,8 +27,10 @@ from comfort_nodes.statistics.iso2631 import ExponentialRunningRms, LinearRunnin
 class _RefWelch(_Welch):
     """The streaming Welch as written before the speed-up (mean, window), segments added one by one (reference)."""
 
+    ref_tail = np.empty((0, 3))
+
     def push(self, x: np.ndarray) -> None:
-        buf = np.concatenate([self.tail, x]) if self.tail.size else x
+        buf = np.concatenate([self.ref_tail, x]) if self.ref_tail.size else x
         hop = self.n - self.n // 2
         nseg = (buf.shape[0] - self.n) // hop + 1 if buf.shape[0] >= self.n else 0
         if nseg > 0:
@@ -44,7 +46,7 @@ class _RefWelch(_Welch):
                     self.acc = self.acc + p.T  # the running sum is (axis, frequency)
                 self.count += seg.shape[0]
             buf = buf[nseg * hop:]
-        self.tail = buf.copy()
+        self.ref_tail = buf.copy()
 
 
 @pytest.mark.parametrize(("nperseg", "seed"), [(7200, 0), (7200, 1), (1001, 2), (64, 3)])
@@ -66,7 +68,7 @@ def test_welch_push_equals_reference(nperseg: int, seed: int) -> None:
     # pairwise one, and |X|^2 is re^2 + im^2 there, hypot(re, im)^2 here: last bits only (the mean's leak
     # into the bins next to DC)
     assert np.allclose(new.acc, ref.acc, rtol=1e-12, atol=1e-13 * float(ref.acc.max()))
-    assert np.array_equal(new.tail, ref.tail)
+    assert np.array_equal(new.tail, ref.ref_tail)
     if not seed % 2:  # no NaN: the same segments as scipy.signal.welch (another library, same definition)
         f, pw = signal.welch(x[: (ref.count - 1) * (nperseg - nperseg // 2) + nperseg], 200.0, nperseg=nperseg, axis=0)
         assert np.allclose(new.psd()[1], pw, rtol=1e-10, atol=1e-12 * float(pw.max()))

@@ -396,22 +396,33 @@ class _Welch:
         self.scale = 1.0 / (fs_hz * float(np.sum(self.win ** 2)))
         self.acc = np.zeros((3, nperseg // 2 + 1))  # per axis
         self.count = 0
-        self.tail = np.empty((0, 3))
+        self._tail = np.empty((3, 0))  # channel-major samples not yet in a complete segment
+
+    @property
+    def tail(self) -> npt.NDArray[np.float64]:
+        """The samples held for the next segment, (n, 3)."""
+        return self._tail.T
 
     def push(self, x: npt.NDArray[np.float64]) -> None:
-        buf = np.concatenate([self.tail, x]) if self.tail.size else x
+        """Add samples (n, 3)."""
+        self.push_channels(np.ascontiguousarray(np.asarray(x, dtype=np.float64).T))
+
+    def push_channels(self, xa: npt.NDArray[np.float64]) -> None:
+        """Add samples given channel-major, (3, n) C-contiguous (the layout the core filters in: the
+        analyser transposes each batch once for both)."""
+        buf = np.concatenate([self._tail, xa], axis=1) if self._tail.size else xa
         hop = self.n - self.n // 2  # scipy.signal.welch: noverlap = nperseg // 2
-        nseg = (buf.shape[0] - self.n) // hop + 1 if buf.shape[0] >= self.n else 0
+        m = buf.shape[1]
+        nseg = (m - self.n) // hop + 1 if m >= self.n else 0
         if nseg > 0:
-            seg, good = prepare_segments(np.ascontiguousarray(buf.T, dtype=np.float64),
-                                         np.arange(nseg, dtype=np.int64) * hop, self.n, self.win)
+            seg, good = prepare_segments(buf, np.arange(nseg, dtype=np.int64) * hop, self.n, self.win)
             if good.any():
                 # the transforms of a 2-D (segment x axis, n) view: the same 1-D transforms bit for bit,
                 # ~35 % faster than along the last axis of the 3-D array
                 spec = sp_rfft(seg.reshape(-1, self.n), axis=1).reshape(seg.shape[0], seg.shape[1], -1)
                 self.count += add_periodograms(self.acc, spec, good, self.scale, self.n)
-            buf = buf[nseg * hop:]
-        self.tail = buf.copy()
+            buf = buf[:, nseg * hop:]
+        self._tail = buf.copy()
 
     def psd(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         f = np.fft.rfftfreq(self.n, 1.0 / self.fs)
@@ -731,10 +742,12 @@ class BagAnalyzer:
         self._push_now(topic, st, t, acc)
 
     def _push_now(self, topic: str, st: _Topic, t: npt.NDArray[np.int64], acc: npt.NDArray[np.float64]) -> None:
+        xa = np.ascontiguousarray(acc.T, dtype=np.float64)  # channel-major once, for the Welch and the core
+        acc = xa.T  # the core's channel takes acc.T (= xa, no copy); nothing writes into the batch
         if st.welch is None and st.fs_hz:
             st.welch = _Welch(st.fs_hz, next_fast_len(welch_nperseg(st.fs_hz), real=True))
         if st.welch is not None:
-            st.welch.push(acc)
+            st.welch.push_channels(xa)
         if self.core is None and not self._start_core(topic, st):
             return
         if not st.rate_checked and st.fs_hz:
