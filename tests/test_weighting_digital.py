@@ -177,12 +177,15 @@ def test_bit_identical_to_public_sosfilt_and_state_layout() -> None:
 
 def test_filter_rows_bit_identical_to_public_sosfilt() -> None:
     """The axes advanced together in one compiled pass (FilterRows: Wd, Wd, Wb as on a floor sensor,
-    and Wk/Wc/Wp/We of other section counts) equal scipy.signal.sosfilt of each row bit for bit, from
+    and Wk/Wc/Wp/We of other section counts, 1 to 5 channels) equal scipy.signal.sosfilt of each row bit
+    for bit (the int64 view of the floats compared: the sign of a zero too), from
     rest and from a steady state, over any split, and carry sosfilt's final state."""
     fs = 200.0
     rng = np.random.default_rng(11)
-    x = rng.standard_normal((3, 5003)) * 0.5 + np.array([[0.0], [0.3], [9.81]])
-    for names in (("Wd", "Wd", "Wb"), ("Wk", "Wc", "Wp"), ("We",), ("Wb", "Wd")):
+    x = rng.standard_normal((5, 5003)) * 0.5 + np.array([[0.0], [0.3], [9.81], [0.1], [-0.2]])
+    # up to 4 channels of up to 4 sections: the lanes of one AVX vector; 5 channels: the scalar loop
+    for names in (("Wd", "Wd", "Wb"), ("Wk", "Wc", "Wp"), ("We",), ("Wb", "Wd"), ("Wd", "Wb", "Wp", "Wk"),
+                  ("Wd", "Wd", "Wb", "Wc", "Wp")):
         soses = [design_sos(n, fs) for n in names]
         xs = x[: len(names)]
         for steady in (False, True):
@@ -195,7 +198,7 @@ def test_filter_rows_bit_identical_to_public_sosfilt() -> None:
             rows = FilterRows(filters)
             got = np.concatenate([rows.process(xs[:, a:b]) for a, b in ((0, 1), (1, 777), (777, 5003))], axis=1)
             for i in range(len(names)):
-                np.testing.assert_array_equal(got[i], refs[i][0])
+                np.testing.assert_array_equal(got[i].view(np.int64), refs[i][0].view(np.int64))
                 np.testing.assert_array_equal(filters[i].state, refs[i][1])
             # a state replaced between blocks (a restart at a steady state) is picked up
             filters[0].reset_steady_state(xs[0, -1])

@@ -371,10 +371,53 @@ PyMODINIT_FUNC PyInit__native(void) { return PyModule_Create(&native_module); }
  * (scipy/signal/_sosfilt.pyx, _sosfilt_float):
  *     y = b0*x + z0;  z0 = (b1*x - a1*y) + z1;  z1 = b2*x - a2*y
  * so the output is bit for bit the same as sosfilt's. The channels are advanced together sample by
- * sample, with each state in a local array: the three independent recurrences overlap in the CPU
- * instead of running one after the other through memory. */
+ * sample: up to 4 channels of up to 4 sections in the lanes of AVX vectors (sos_lanes4), otherwise
+ * (more channels or sections, or no AVX) one after the other with each state in a local array. */
 #define SOS_MAX_CH 8
 #define SOS_MAX_SEC 8
+#if defined(__GNUC__) && defined(__x86_64__)
+typedef double v4d __attribute__((vector_size(32)));
+typedef int64_t v4i __attribute__((vector_size(32)));
+
+/* Up to 4 channels of up to 4 sections each, one channel per lane of an AVX vector: per lane the
+ * same IEEE multiplications and additions in the same order as the scalar recurrence (no FMA: AVX
+ * without the FMA extension, and -ffp-contract=off), so the same bits. A channel with fewer sections
+ * has zero coefficients in the sections it lacks and its output is taken after its own last section
+ * (a lane mask), so the extra sections never reach it. */
+__attribute__((target("avx"))) static void sos_lanes4(double *x, int64_t ch, int64_t n, const double c[][SOS_MAX_SEC][5],
+                                                      double z[][SOS_MAX_SEC][2], const int64_t *nsec) {
+    v4d b0[4], b1[4], b2[4], a1[4], a2[4], z0[4], z1[4];
+    v4i last[4];
+    for (int s = 0; s < 4; s++) {
+        for (int k = 0; k < 4; k++) {
+            int on = k < ch && s < nsec[k];
+            b0[s][k] = on ? c[k][s][0] : 0.0; b1[s][k] = on ? c[k][s][1] : 0.0; b2[s][k] = on ? c[k][s][2] : 0.0;
+            a1[s][k] = on ? c[k][s][3] : 0.0; a2[s][k] = on ? c[k][s][4] : 0.0;
+            z0[s][k] = on ? z[k][s][0] : 0.0; z1[s][k] = on ? z[k][s][1] : 0.0;
+            last[s][k] = (k < ch && s == nsec[k] - 1) ? -1 : 0;
+        }
+    }
+    double *xr[4];
+    for (int k = 0; k < 4; k++) xr[k] = x + (k < ch ? k : 0) * n;
+    for (int64_t i = 0; i < n; i++) {
+        v4d u = {xr[0][i], xr[1][i], xr[2][i], xr[3][i]};
+        v4i out = {0, 0, 0, 0};
+        for (int s = 0; s < 4; s++) {
+            v4d y = b0[s] * u + z0[s];
+            z0[s] = b1[s] * u - a1[s] * y + z1[s];
+            z1[s] = b2[s] * u - a2[s] * y;
+            u = y;
+            out = (out & ~last[s]) | ((v4i)y & last[s]);
+        }
+        v4d o = (v4d)out;
+        for (int k = 0; k < ch; k++) xr[k][i] = o[k];
+    }
+    for (int s = 0; s < 4; s++)
+        for (int k = 0; k < ch; k++)
+            if (s < nsec[k]) { z[k][s][0] = z0[s][k]; z[k][s][1] = z1[s][k]; }
+}
+#endif
+
 void ck_sosfilt_channels(double *x, int64_t ch, int64_t n, const int64_t *sos_ptr, const int64_t *nsec,
                          const int64_t *zi_ptr) {
     double c[SOS_MAX_CH][SOS_MAX_SEC][5];
@@ -388,35 +431,14 @@ void ck_sosfilt_channels(double *x, int64_t ch, int64_t n, const int64_t *sos_pt
             z[k][s][0] = zk[2 * s]; z[k][s][1] = zk[2 * s + 1];
         }
     }
-    if (ch == 3 && nsec[0] <= 4 && nsec[1] <= 4 && nsec[2] <= 4) {
-        /* the common case (x, y, z axes): fixed trip counts the compiler unrolls */
-        int64_t n0 = nsec[0], n1 = nsec[1], n2 = nsec[2];
-        double *x0 = x, *x1 = x + n, *x2 = x + 2 * n;
-        for (int64_t i = 0; i < n; i++) {
-            double u0 = x0[i], u1 = x1[i], u2 = x2[i];
-            for (int64_t s = 0; s < 4; s++) {
-                if (s < n0) {
-                    double y = c[0][s][0] * u0 + z[0][s][0];
-                    z[0][s][0] = c[0][s][1] * u0 - c[0][s][3] * y + z[0][s][1];
-                    z[0][s][1] = c[0][s][2] * u0 - c[0][s][4] * y;
-                    u0 = y;
-                }
-                if (s < n1) {
-                    double y = c[1][s][0] * u1 + z[1][s][0];
-                    z[1][s][0] = c[1][s][1] * u1 - c[1][s][3] * y + z[1][s][1];
-                    z[1][s][1] = c[1][s][2] * u1 - c[1][s][4] * y;
-                    u1 = y;
-                }
-                if (s < n2) {
-                    double y = c[2][s][0] * u2 + z[2][s][0];
-                    z[2][s][0] = c[2][s][1] * u2 - c[2][s][3] * y + z[2][s][1];
-                    z[2][s][1] = c[2][s][2] * u2 - c[2][s][4] * y;
-                    u2 = y;
-                }
-            }
-            x0[i] = u0; x1[i] = u1; x2[i] = u2;
-        }
-    } else {
+    int small = ch <= 4;
+    for (int64_t k = 0; k < ch; k++) if (nsec[k] > 4) small = 0;
+#if defined(__GNUC__) && defined(__x86_64__)
+    if (small && __builtin_cpu_supports("avx")) {
+        sos_lanes4(x, ch, n, (const double(*)[SOS_MAX_SEC][5])c, z, nsec);
+    } else
+#endif
+    {
         for (int64_t i = 0; i < n; i++) {
             for (int64_t k = 0; k < ch; k++) {
                 double u = x[k * n + i];
