@@ -602,26 +602,20 @@ class _SperlingPsd:
 
 class _Gravity:
     """:class:`~comfort_nodes.quality.gravity.LowPassGravity` of one channel (x − low-pass(x), started
-    at the steady state of the first sample) run on :class:`SosFilter`'s direct sosfilt kernel: the
-    same design, start state and per-sample arithmetic (bit-identical), without the public
-    ``sosfilt``'s ~0.1 ms of argument checks per call (the fixed cost of every push)."""
+    at the steady state of the first sample): the same design, start state and per-sample arithmetic
+    (bit-identical). Its low-pass runs in the channel's :class:`FilterRows` pass with the weightings
+    (``_Channel._filter``); this holds the filter and its start."""
 
     def __init__(self, fs_hz: float, fc_hz: float) -> None:
         ref = LowPassGravity(fs_hz, 1, fc_hz)
         self.filter = SosFilter(ref.sos)
         self._zi_unit = np.asarray(ref._zi_unit, dtype=np.float64)  # sosfilt_zi of the design
-        self._started = False
+        self.started = False
 
     def restart(self, x0: float) -> None:
         """Steady state of a constant input ``x0``."""
         self.filter.state = self._zi_unit * float(x0)
-        self._started = True
-
-    def remove(self, x: np.ndarray) -> np.ndarray:
-        """x (n,) minus the running gravity estimate."""
-        if not self._started and x.shape[0]:
-            self.restart(float(x[0]))
-        return x - self.filter.process(x)
+        self.started = True
 
 
 @dataclass
@@ -645,7 +639,6 @@ class _Channel:
         fs = cfg.fs_hz
         self.weightings = tuple(cfg.weightings.get(kind, DEFAULT_WEIGHTINGS[kind]))
         self.filters = [SosFilter(design_sos(w, fs)) for w in self.weightings]
-        self.rows = FilterRows(self.filters)
         self.checker = SampleChecker(SampleCheckConfig(
             fs, cfg.gap_factor, cfg.jitter_tol, cfg.rate_tol, samples_per(cfg.rate_window_s, fs, "rate_window_s"),
             cfg.settle_s, cfg.saturation_mps2))
@@ -690,9 +683,10 @@ class _Channel:
         # events
         self.rules = [(i, r) for i, r in enumerate(cfg.events) if r.kind == kind]
         self.detectors = {i: PeakDetector(r.threshold_mps2, fs, r.polarity, r.hysteresis) for i, r in self.rules}
-        self.need_raw = any(r.source == "raw" for _, r in self.rules)
         self.raw_axes = sorted({AXES.index(r.axis) for _, r in self.rules if r.source == "raw"})
         self.gravity = {ax: _Gravity(fs, cfg.gravity_lowpass_hz) for ax in self.raw_axes}
+        # the weightings of the three axes and the gravity low-passes of the raw axes in one compiled pass
+        self.rows = FilterRows([*self.filters, *(g.filter for g in self.gravity.values())])
         self.pde = PdeEvaluator(fs, cfg.pde) if self.rules else None
         self.pending: list[_Pending] = []
         self.odo = _Odometry()
@@ -725,12 +719,19 @@ class _Channel:
         return t, a
 
     # -- filtering with restarts after unusable runs (non-finite or saturated) and time faults
-    def _filter(self, xa: np.ndarray, restart: np.ndarray, usable: np.ndarray) -> np.ndarray:
-        """Weighted (3, n); NaN at unusable samples, which are never fed to the filters."""
+    def _filter(self, xa: np.ndarray, restart: np.ndarray, usable: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(weighted (3, n), gravity low-pass of the raw axes (len(raw_axes), n)), both in one pass of
+        ``self.rows``; NaN at unusable samples, which are never fed to the filters."""
         n = xa.shape[1]
+        grav = list(self.gravity.values())
+        rows_in = np.concatenate([xa, xa[self.raw_axes]]) if grav else xa
         if usable.all() and not restart.any():
-            return self.rows.process(xa)
-        y = np.full_like(xa, np.nan)
+            for ax, g in zip(self.raw_axes, grav, strict=True):
+                if not g.started and n:
+                    g.restart(float(xa[ax, 0]))
+            y = self.rows.process(rows_in)
+            return y[:3], y[3:]
+        y = np.full_like(rows_in, np.nan)
         cuts = np.flatnonzero(restart | np.diff(usable.astype(np.int8), prepend=np.int8(usable[0])).astype(bool))
         bounds = [0, *[int(c) for c in cuts if c > 0], n]
         for a, b in zip(bounds[:-1], bounds[1:], strict=True):
@@ -742,25 +743,11 @@ class _Channel:
                         f.reset_steady_state(xa[i, a])
                     else:
                         f.reset()
-            y[:, a:b] = self.rows.process(xa[:, a:b])
-        return y
-
-    def _raw(self, xa: np.ndarray, restart: np.ndarray, usable: np.ndarray) -> dict[int, np.ndarray]:
-        """Gravity-removed unweighted acceleration per needed axis (n,), NaN at unusable samples."""
-        n = xa.shape[1]
-        if usable.all() and not restart.any():
-            return {ax: g.remove(xa[ax]) for ax, g in self.gravity.items()}
-        out = {ax: np.full(n, np.nan) for ax in self.gravity}
-        cuts = np.flatnonzero(restart | np.diff(usable.astype(np.int8), prepend=np.int8(usable[0])).astype(bool))
-        bounds = [0, *[int(c) for c in cuts if c > 0], n]
-        for a, b in zip(bounds[:-1], bounds[1:], strict=True):
-            if b <= a or not usable[a]:
-                continue
-            for ax, g in self.gravity.items():
-                if restart[a]:
+            for ax, g in zip(self.raw_axes, grav, strict=True):
+                if restart[a] or not g.started:
                     g.restart(float(xa[ax, a]))
-                out[ax][a:b] = g.remove(xa[ax, a:b])
-        return out
+            y[:, a:b] = self.rows.process(rows_in[:, a:b])
+        return y[:3], y[3:]
 
     def push(self, t: np.ndarray, acc: np.ndarray, release: bool = True) -> list[tuple[int, int, int, Any]]:
         """Process a block; ``release=False`` (prefetch) leaves pending events unreleased: the next
@@ -779,7 +766,7 @@ class _Channel:
                 c = int(np.count_nonzero(flags & np.uint32(bit)))
                 if c:
                     self.quality[flag_names(int(bit))[0]] += c
-        yw = self._filter(xa, chk.restart, chk.usable)
+        yw, low = self._filter(xa, chk.restart, chk.usable)
         # time faults (backwards step, gap) cut segments, windows and event runs
         cuts = np.flatnonzero(flags & _CUT_BITS) if flags.any() else _NO_CUTS
         a = 0
@@ -801,7 +788,7 @@ class _Channel:
         if self.psd is not None:
             self.psd.push(xa[1:], flags)
         if self.rules:
-            self._events(t, xa, yw, chk.restart, chk.usable, i0, cuts, out, release)
+            self._events(t, xa, yw, low, chk.usable, i0, cuts, out, release)
         self.n += n
         prev = int(t[0]) if self.t_last is None else self.t_last
         span = int(t[-1]) - prev
@@ -892,10 +879,11 @@ class _Channel:
                         b.valid, comfort_class_n(nm) if b.valid else "invalid", nd, b.a50[0], b.a50[1], b.a50[2],
                         flag_names(b.flags))
 
-    def _events(self, t: np.ndarray, xa: np.ndarray, yw: np.ndarray, restart: np.ndarray, usable: np.ndarray,
+    def _events(self, t: np.ndarray, xa: np.ndarray, yw: np.ndarray, low: np.ndarray, usable: np.ndarray,
                 i0: int, cuts: np.ndarray, out: list[tuple[int, int, int, Any]], release: bool = True) -> None:
         assert self.pde is not None
-        raw = self._raw(xa, restart, usable) if self.need_raw else {}
+        # gravity-removed unweighted acceleration per raw axis: x - its low-pass (NaN where unusable)
+        raw = {ax: xa[ax] - low[j] for j, ax in enumerate(self.raw_axes)}
         self.pde.push(xa[1] if usable.all() else np.where(usable, xa[1], np.nan))
         for i, r in self.rules:
             ax = AXES.index(r.axis)
