@@ -183,10 +183,11 @@ def test_filter_rows_bit_identical_to_public_sosfilt() -> None:
     fs = 200.0
     rng = np.random.default_rng(11)
     x = rng.standard_normal((5, 5003)) * 0.5 + np.array([[0.0], [0.3], [9.81], [0.1], [-0.2]])
-    # up to 4 channels of up to 4 sections: the lanes of one AVX vector; 5 channels: the scalar loop
+    # four channels of up to 4 sections per AVX vector (5 channels: two vectors, the second with one lane)
+    # a cascade of more than 4 sections (Wb+Wp, 6): the scalar loop, which machines without AVX take
     for names in (("Wd", "Wd", "Wb"), ("Wk", "Wc", "Wp"), ("We",), ("Wb", "Wd"), ("Wd", "Wb", "Wp", "Wk"),
-                  ("Wd", "Wd", "Wb", "Wc", "Wp")):
-        soses = [design_sos(n, fs) for n in names]
+                  ("Wd", "Wd", "Wb", "Wc", "Wp"), ("Wb+Wp", "Wd")):
+        soses = [np.vstack([design_sos(part, fs) for part in n.split("+")]) for n in names]
         xs = x[: len(names)]
         for steady in (False, True):
             zi = [signal.sosfilt_zi(s) * xs[i, 0] if steady else np.zeros((s.shape[0], 2)) for i, s in enumerate(soses)]

@@ -371,8 +371,8 @@ PyMODINIT_FUNC PyInit__native(void) { return PyModule_Create(&native_module); }
  * (scipy/signal/_sosfilt.pyx, _sosfilt_float):
  *     y = b0*x + z0;  z0 = (b1*x - a1*y) + z1;  z1 = b2*x - a2*y
  * so the output is bit for bit the same as sosfilt's. The channels are advanced together sample by
- * sample: up to 4 channels of up to 4 sections in the lanes of AVX vectors (sos_lanes4), otherwise
- * (more channels or sections, or no AVX) one after the other with each state in a local array. */
+ * sample: channels of up to 4 sections four at a time in the lanes of AVX vectors (sos_lanes4),
+ * otherwise (more sections, or no AVX) one after the other with each state in a local array. */
 #define SOS_MAX_CH 8
 #define SOS_MAX_SEC 8
 #if defined(__GNUC__) && defined(__x86_64__)
@@ -431,11 +431,12 @@ void ck_sosfilt_channels(double *x, int64_t ch, int64_t n, const int64_t *sos_pt
             z[k][s][0] = zk[2 * s]; z[k][s][1] = zk[2 * s + 1];
         }
     }
-    int small = ch <= 4;
+    int small = 1;
     for (int64_t k = 0; k < ch; k++) if (nsec[k] > 4) small = 0;
 #if defined(__GNUC__) && defined(__x86_64__)
     if (small && __builtin_cpu_supports("avx")) {
-        sos_lanes4(x, ch, n, (const double(*)[SOS_MAX_SEC][5])c, z, nsec);
+        for (int64_t k0 = 0; k0 < ch; k0 += 4) /* four channels per vector */
+            sos_lanes4(x + k0 * n, ch - k0 < 4 ? ch - k0 : 4, n, (const double(*)[SOS_MAX_SEC][5])c + k0, z + k0, nsec + k0);
     } else
 #endif
     {
