@@ -74,6 +74,8 @@ class CaseResult:
     # reported per case to tell an effect the data hardly show from a ranking error, never used in scoring
     oracle_share: dict = field(default_factory=dict)
     diagnosis: Diagnosis | None = field(default=None, repr=False)
+    # the diagnosis without recordings and simulations (Diagnosis.slim): the ranking rules can be re-read on it
+    slim: Diagnosis | None = field(default=None, repr=False)
 
     @property
     def named_exactly(self) -> bool:
@@ -200,7 +202,7 @@ def run_case(case: Case, seed: int, keep: bool = False) -> CaseResult:
                       [c.key for c in sorted(d.candidates, key=lambda c: -c.signature_score)],
                       diagnosis=d if keep else None, separability=sep,
                       pair_tried=d.pair.key.split("+") if d.pair is not None and d.identified else [],
-                      pair_rule=d.pair_rule, param_error_stage1=perr1, oracle_share=share)
+                      pair_rule=d.pair_rule, param_error_stage1=perr1, oracle_share=share, slim=d.slim())
 
 
 def reported_params(d: Diagnosis, key: str, n_hidden: int) -> dict:

@@ -8,7 +8,8 @@ score): a candidate must both explain the spectra when simulated and show its ow
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+import copy
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -67,6 +68,22 @@ class Diagnosis:
     alternative: str | None = None  # the other rigid-body explanation (see :func:`family_alternative`)
     family: dict = field(default_factory=dict)  # rigid_family evidence: {"stage1": ..., "stage2": ...}
     calibration: dict = field(default_factory=dict)  # a within-tolerance bending retune moved down (see calibration_order)
+    floor_density: float = 0.0  # the user's model's sensor-noise floor (noise_floor_density), for the tolerance
+    mode_hz: float | None = None  # the user's model's own first bending frequency (model_mode_hz)
+    param_tolerance: float = 0.2  # diagnose()'s param_tolerance
+
+    def slim(self) -> Diagnosis:
+        """A copy without the recordings and simulations (the ranking and its evidence only; small enough to
+        keep for every benchmark case, so the ranking rules can be re-read without re-simulating)."""
+        out = copy.copy(self)
+        drop = {"sim": None}
+        out.candidates = [replace(c, **drop) for c in self.candidates]
+        out.combination = replace(self.combination, **drop) if self.combination is not None else None
+        out.pair = replace(self.pair, **drop) if self.pair is not None else None
+        out.checks = []
+        out.measured = out.baseline = None  # type: ignore[assignment]
+        out.bands = out.sections = out.events = None  # type: ignore[assignment]
+        return out
 
     @property
     def ranking(self) -> list[str]:
@@ -384,7 +401,8 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
     return Diagnosis(meas, base, al, x0, bands, sections, events, before, results, combo, sig, check_runs,
                      getattr(backend, "name", "backend"), getattr(backend, "n_sims", 0) - n0, backend.wheel_radius_m,
                      runner_up, pair, rule, family_alternative(results, family) if combo is None and not calib else None,
-                     {"stage1": family, "stage2": family2, "track_stage1": track1, "track_stage2": track2}, calib)
+                     {"stage1": family, "stage2": family2, "track_stage1": track1, "track_stage2": track2}, calib,
+                     floor_density=floor, mode_hz=mode_hz, param_tolerance=param_tolerance)
 
 
 WHEEL_FIXED = ("wheel_polygon", "wheel_flat")
