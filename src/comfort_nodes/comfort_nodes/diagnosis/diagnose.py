@@ -98,7 +98,8 @@ class Diagnosis:
             named = named + [k for k in self.pair.key.split("+") if k not in named]
         rest = [c.key for c in self.candidates if c.key not in named]
         if named:
-            rest = calibration_last(rest, self.runner_up, self.floor_density, self.mode_hz, self.pair_tolerance)
+            rest = calibration_last(rest, getattr(self, "runner_up", []), self.floor_density, self.mode_hz,
+                                    self.pair_tolerance)  # getattr: a Diagnosis built without __init__ (tests)
         return named + rest
 
     @property
