@@ -16,6 +16,7 @@ Sharded (the same cases, in parallel processes, merged afterwards):
     python benchmarks/bench_gap.py -K 50 --shard 1/2 --save B.pkl
     python benchmarks/bench_gap.py --independent --save C.pkl
     python benchmarks/bench_gap.py --merge A.pkl B.pkl C.pkl [--json OUT.json]
+    python benchmarks/bench_gap.py --merge A.pkl B.pkl --rerank   # the ranking re-read with the current code
 
 A shard's file is rewritten after every case, so shards stopped early merge into the cases done.
 """
@@ -146,6 +147,9 @@ def main() -> int:
     ap.add_argument("--independent", action="store_true", help="only the independent-model cases (with --save)")
     ap.add_argument("--save", default=None, help="pickle the shard's results here")
     ap.add_argument("--merge", nargs="+", default=None, help="summarise pickled shards")
+    ap.add_argument("--rerank", action="store_true",
+                    help="with --merge: re-read each case's ranking with the current code from its slim diagnosis "
+                         "(CaseResult.slim; ranking rules of Diagnosis.ranking only, no re-simulation)")
     a = ap.parse_args()
     k = a.K or (6 if a.quick else 50)
     if a.merge:
@@ -156,6 +160,13 @@ def main() -> int:
             ind += d.get("independent", [])
             wall = max(wall, d["wall_s"])
         blind.sort(key=lambda r: r.case.index)
+        if a.rerank:
+            for r in blind:
+                if getattr(r, "slim", None) is None:
+                    raise SystemExit(f"case {r.case.index}: no slim diagnosis in the shard (saved before it was kept)")
+                r.ranking = r.slim.ranking
+                r.top1 = bool(r.ranking and r.ranking[0] in r.case.hidden)
+                r.top2 = set(r.case.hidden) <= set(r.ranking[:2])
         s = summarise(blind)
         _report(s, a.json, True)
         _print(rows(s, ind, len(blind), wall))
