@@ -98,8 +98,7 @@ class Diagnosis:
             named = named + [k for k in self.pair.key.split("+") if k not in named]
         rest = [c.key for c in self.candidates if c.key not in named]
         if named:
-            rest = calibration_last(rest, getattr(self, "runner_up", []), self.floor_density, self.mode_hz,
-                                    self.pair_tolerance)  # getattr: a Diagnosis built without __init__ (tests)
+            rest = calibration_last(rest, self.runner_up, self.floor_density, self.mode_hz, self.pair_tolerance)
         return named + rest
 
     @property
