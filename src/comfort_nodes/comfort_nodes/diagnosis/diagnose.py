@@ -7,8 +7,8 @@ score): a candidate must both explain the spectra when simulated and show its ow
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Callable
+import copy
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -71,15 +71,15 @@ class Diagnosis:
     floor_density: float = 0.0  # the user's model's sensor-noise floor (noise_floor_density), for the tolerance
     mode_hz: float | None = None  # the user's model's own first bending frequency (model_mode_hz)
     param_tolerance: float = 0.2  # diagnose()'s param_tolerance
-    pair_tolerance: float = 0.35  # diagnose()'s pair_tolerance (the bound of a runner-up's rescaling)
 
     def slim(self) -> Diagnosis:
         """A copy without the recordings and simulations (the ranking and its evidence only; small enough to
         keep for every benchmark case, so the ranking rules can be re-read without re-simulating)."""
         out = copy.copy(self)
-        out.candidates = [replace(c, sim=None) for c in self.candidates]
-        out.combination = replace(self.combination, sim=None) if self.combination is not None else None
-        out.pair = replace(self.pair, sim=None) if self.pair is not None else None
+        drop = {"sim": None}
+        out.candidates = [replace(c, **drop) for c in self.candidates]
+        out.combination = replace(self.combination, **drop) if self.combination is not None else None
+        out.pair = replace(self.pair, **drop) if self.pair is not None else None
         out.checks = []
         out.measured = out.baseline = None  # type: ignore[assignment]
         out.bands = out.sections = out.events = None  # type: ignore[assignment]
@@ -96,10 +96,7 @@ class Diagnosis:
             # the runner-up, not named; a runner-up whose fit is an ordinary model-tolerance rescaling is no
             # effect, and the conditional ranking below (tolerance-weighted) orders the second place instead
             named = named + [k for k in self.pair.key.split("+") if k not in named]
-        rest = [c.key for c in self.candidates if c.key not in named]
-        if named:
-            rest = calibration_last(rest, self.runner_up, self.floor_density, self.mode_hz, self.pair_tolerance)
-        return named + rest
+        return named + [c.key for c in self.candidates if c.key not in named]
 
     @property
     def identified(self) -> list[str]:
@@ -405,8 +402,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
                      getattr(backend, "name", "backend"), getattr(backend, "n_sims", 0) - n0, backend.wheel_radius_m,
                      runner_up, pair, rule, family_alternative(results, family) if combo is None and not calib else None,
                      {"stage1": family, "stage2": family2, "track_stage1": track1, "track_stage2": track2}, calib,
-                     floor_density=floor, mode_hz=mode_hz, param_tolerance=param_tolerance,
-                     pair_tolerance=pair_tolerance)
+                     floor_density=floor, mode_hz=mode_hz, param_tolerance=param_tolerance)
 
 
 WHEEL_FIXED = ("wheel_polygon", "wheel_flat")
@@ -424,56 +420,6 @@ def is_calibration(c: CandidateResult, tolerance: float, floor_density: float, m
     rigid band), although it is no answer to "what is the model missing"."""
     return (c.key == "flexible_modes" and mode_hz is not None and bool(c.params)
             and tolerance_factor(c.key, c.params, tolerance, floor_density, mode_hz) < 0.5)
-
-
-CALIBRATION_KEYS = ("flexible_modes", *SCALE_PARAMS, "sensor_noise")  # what a runner-up can merely rescale
-RUNNER_UP_MIN_SCORE = 0.0  # an effect candidate behind the named ones: fitted on the residual, removes something
-
-
-def is_runner_up_calibration(u: dict, floor_density: float, mode_hz: float | None, pair_tolerance: float,
-                             keys: tuple[str, ...] = CALIBRATION_KEYS) -> bool:
-    """A conditional-stage entry (``Diagnosis.runner_up``) whose fit, given the first effect, only rescales
-    something the user's model already has (:func:`scale_change`: the secondary suspension, the car-body
-    mass, the conicity, the track stiffness, the sensor noise floor, the frequency of the model's own
-    bending mode) by no more than the runner-up bound ``pair_tolerance``: the pair rule's rule 3
-    (:func:`pair_evidence`, ±35 %). Once the first effect is fitted the residual is mostly model-form
-    noise, and one effective scale absorbs the errors of several parameters each known to ±15 % (a
-    bounce frequency goes with k/m; a bending frequency f = (4.730/L)²·sqrt(EI/mu) with EI, mu and the
-    car-body mass). Such a fit says what to recalibrate, not what the model is missing. A fitted mode in
-    a model without one of its own is missing, i.e. an effect (``scale_change`` None)."""
-    if u.get("key") not in keys or not u.get("fitted") or not u.get("params"):
-        return False
-    m = scale_change(u["key"], u["params"], floor_density, mode_hz)
-    return m is not None and m <= float(np.log1p(pair_tolerance))
-
-
-def calibration_last(rest: list[str], runner_up: list[dict], floor_density: float, mode_hz: float | None,
-                     pair_tolerance: float, keys: tuple[str, ...] = CALIBRATION_KEYS,
-                     min_score: float = RUNNER_UP_MIN_SCORE) -> list[str]:
-    """The places behind the named effect(s), with every calibration runner-up
-    (:func:`is_runner_up_calibration`) moved behind the candidates that the conditional stage (given the
-    first effect) fitted *beyond* the model's tolerance (``tolerance_factor`` >= 0.5) with a positive
-    score (their fingerprint on the residual gap scored >= the runner-up signature threshold, and their
-    fit removes some of it). Rule 1 of :func:`calibration_order` read for the second place, and the pair
-    rule's rule 3 carried into the ranking: the lead's rule of session 8 keeps a within-tolerance pair out
-    of the second place, but the tolerance-weighted conditional order put the same rescaling (or another
-    one) back there, because a rescaling takes a little of the model-form noise at every position and
-    band, while a second effect acts in a few bands (a soft track's P2 region, a polygon's line) and
-    removes little of the band distance (oracle shares of blind soft tracks behind a first effect: -1 to
-    +3 %). A retune of the model's narrow bending resonance (zeta ~0.02) by a few percent moves its bands
-    by many dB, hence the session-9 blind pattern: sensor noise, bending retune, soft track. The order is
-    otherwise unchanged (the conditional order among the effects, then the calibrations in their order);
-    nothing moves when no such effect candidate follows a calibration. Nothing named changes."""
-    calib = {u["key"] for u in runner_up if is_runner_up_calibration(u, floor_density, mode_hz, pair_tolerance, keys)}
-    beyond = {u["key"] for u in runner_up if u.get("fitted") and u["key"] not in calib
-              and float(u.get("tolerance_factor", 0.0)) >= 0.5 and float(u.get("score", 0.0)) > min_score}
-    last = max((i for i, k in enumerate(rest) if k in beyond), default=-1)
-    moved = [k for k in rest[:last] if k in calib] if last > 0 else []
-    if not moved:
-        return rest
-    kept = [k for k in rest if k not in moved]
-    j = kept.index(rest[last]) + 1
-    return [*kept[:j], *moved, *kept[j:]]
 
 
 def calibration_order(results: list[CandidateResult], runner_up: list[dict], tolerance: float, floor_density: float,
