@@ -7,8 +7,8 @@ score): a candidate must both explain the spectra when simulated and show its ow
 
 from __future__ import annotations
 
-from collections.abc import Callable
 import copy
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -76,10 +76,9 @@ class Diagnosis:
         """A copy without the recordings and simulations (the ranking and its evidence only; small enough to
         keep for every benchmark case, so the ranking rules can be re-read without re-simulating)."""
         out = copy.copy(self)
-        drop = {"sim": None}
-        out.candidates = [replace(c, **drop) for c in self.candidates]
-        out.combination = replace(self.combination, **drop) if self.combination is not None else None
-        out.pair = replace(self.pair, **drop) if self.pair is not None else None
+        out.candidates = [replace(c, sim=None) for c in self.candidates]
+        out.combination = replace(self.combination, sim=None) if self.combination is not None else None
+        out.pair = replace(self.pair, sim=None) if self.pair is not None else None
         out.checks = []
         out.measured = out.baseline = None  # type: ignore[assignment]
         out.bands = out.sections = out.events = None  # type: ignore[assignment]
