@@ -44,6 +44,9 @@ def test_cli_diagnoses_a_polygon(tmp_path, hidden_polygon: bool) -> None:
     assert gap["schema"] == "comfort-gap/1"
     assert gap["identified"][0] == "wheel_polygon"
     best = gap["candidates"][0]
+    # the table is in the ranking the benchmark scores (Diagnosis.ranking), rank 1, 2, ...
+    assert [c["key"] for c in gap["candidates"]] == gap["ranking"]
+    assert [c["rank"] for c in gap["candidates"]] == list(range(1, len(gap["ranking"]) + 1))
     assert best["params"]["order"] == 4 and best["params"]["wheelset"] in (2, 3)
     assert best["params"]["amplitude_m"] == pytest.approx(2e-4, rel=0.3)
     html = (out / "report.html").read_text()

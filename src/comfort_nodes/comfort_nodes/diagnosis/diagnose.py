@@ -90,7 +90,9 @@ class Diagnosis:
         helps), then the other candidates by score."""
         named = self.identified
         if named and self.combination is None and self.alternative and self.alternative not in named:
-            named = named + [self.alternative]  # the other explanation of the same rigid-mode gap
+            # the other explanation of the same rigid-mode gap, behind an effect seen in what is left of it
+            ahead = effect_ahead_of_alternative(self.runner_up, self.alternative)
+            named = named + ([ahead] if ahead else []) + [self.alternative]
         elif named and self.pair is not None and self.combination is None and self.pair_rule.get("beyond_tolerance", True):
             # the runner-up, not named; a runner-up whose fit is an ordinary model-tolerance rescaling is no
             # effect, and the conditional ranking below (tolerance-weighted) orders the second place instead
@@ -105,6 +107,31 @@ class Diagnosis:
         if self.combination is not None:
             return list(self.combination.key.split("+"))
         return [self.candidates[0].key]
+
+
+def effect_ahead_of_alternative(runner_up: list[dict], alternative: str) -> str | None:
+    """The candidate ranked second ahead of the rigid-body family's alternative (:func:`family_alternative`),
+    or None.
+
+    The alternative re-explains the gap the best effect explains (a car-body mass M is a suspension with
+    k = c = 1/M: one rigid-mode gap, two readings of it), so it is an alternative to the first place, not
+    a second effect. When the conditional stage (``Diagnosis.runner_up``: every candidate refitted given
+    the best) finds the alternative only a rescaling within the model's tolerance (``tolerance_factor`` <
+    0.5: given the best, nothing of it is left) and fits another candidate *beyond* tolerance with a
+    higher conditional score (above CALIBRATION_MIN_SCORE, the conditional ranking's own floor), that
+    candidate explains part of what the best leaves and is the evidence of a second effect: it goes
+    second, the alternative third. Blind 90909 case 12 (spent seed): suspension k x0.52, c x0.48 + a
+    2.5 mm flat ranked suspension, payload (conditional 0.024, within tolerance), flat (conditional 0.094,
+    13 % of the rest removed). When the alternative is itself beyond tolerance given the best (dev 5/7:
+    payload x1.5 and a suspension change both hidden), or no such candidate exists (every saved case with
+    the payload hidden and the suspension first), nothing changes."""
+    alt = next((u for u in runner_up if u["key"] == alternative and u.get("fitted")), None)
+    if alt is None or alt["tolerance_factor"] >= 0.5:
+        return None
+    floor = max(CALIBRATION_MIN_SCORE, float(alt["score"]))
+    rivals = [u for u in runner_up if u.get("fitted") and u["key"] != alternative
+              and u["tolerance_factor"] >= 0.5 and u["score"] > floor]
+    return str(max(rivals, key=lambda u: u["score"])["key"]) if rivals else None
 
 
 def _score(red: float, sig: float) -> float:

@@ -13,7 +13,9 @@ gap.json, schema ``comfort-gap/1``:
   (signed share of the weighted mean-square difference), weighted_rms_*}; ``sections`` {section_m,
   start_m, cc_meas_mps2 / cc_sim_mps2 [position][axis][section]}; ``events`` {n_measured, n_simulated,
   n_matched, unmatched[...]};
-- ``candidates``: ranked list of {rank, key, title, kind, score, signature_score, evidence_for,
+- ``ranking``: every candidate's key, most likely first (the named effects, then the second place: the
+  family's alternative, the pair tried, or the conditional order given the best; see ``Diagnosis.ranking``);
+- ``candidates``: list in that ranking of {rank, key, title, kind, score, signature_score, evidence_for,
   evidence_against, params (SI units), fit_distance_before_db, fit_distance_after_db, fit_reduction,
   measures_after {…, reduction {…}}, held_out {parts [{part, speed_mps, before, after, reduction}],
   mean_reduction_band_db, overfitted}};
@@ -96,12 +98,22 @@ def verdict(d: Diagnosis) -> str:
                        "the model's parameter uncertainty")
         parts.append(f"Next candidate: {d.pair.title.split(' + ')[1]}; not named as a second effect: "
                      + ("; ".join(why) or "it does not shrink the remaining distance enough") + ".")
-    elif len(d.candidates) > 1:
-        r = d.candidates[1]
-        parts.append(f"Next candidate: {r.title} (score {r.score:.2f} against {best.score:.2f}).")
+    runner = _ranked(d)[1] if len(d.candidates) > 1 else None
+    told = d.pair.key.split("+")[1] if d.pair is not None and d.pair_rule else None
+    if d.combination is None and runner is not None and runner.key != told:
+        reason = (" (the other reading of the same rigid-mode gap: a car-body mass M acts as a secondary suspension "
+                  "with k and c both scaled by 1/M)") if runner.key == d.alternative else ""
+        parts.append(f"Ranked second: {runner.title} (score {runner.score:.2f} against {best.score:.2f}){reason}.")
     if d.alignment.quality != "good":
         parts.append(f"Caution: the alignment is {d.alignment.quality} (peak correlation {d.alignment.peak_correlation:.2f}).")
     return " ".join(parts)
+
+
+def _ranked(d: Diagnosis) -> list[CandidateResult]:
+    """The candidates in the diagnosis's ranking (:attr:`Diagnosis.ranking`: the named effects, the family's
+    alternative or the pair tried second, then the conditional order), the order the benchmark scores."""
+    order = {k: i for i, k in enumerate(d.ranking)}
+    return sorted(d.candidates, key=lambda r: order.get(r.key, len(order)))
 
 
 def _held(r: CandidateResult) -> str:
@@ -152,7 +164,8 @@ def write_report(d: Diagnosis, out: str | Path) -> dict:
         "alignment": d.alignment.to_dict(),
         "gap": {"measures_before": d.measures_before, "bands": d.bands.to_dict(), "sections": d.sections.to_dict(),
                 "events": d.events.to_dict()},
-        "candidates": [_cand_dict(r, i + 1) for i, r in enumerate(d.candidates)],
+        "ranking": d.ranking,
+        "candidates": [_cand_dict(r, i + 1) for i, r in enumerate(_ranked(d))],
         "combination": _cand_dict(d.combination, 0) if d.combination else None,
         "pair_rule": d.pair_rule,
         "speed_signature": d.speed_signature,
