@@ -39,3 +39,23 @@ def test_payload_hidden_alone_keeps_second_place_when_nothing_is_left() -> None:
           _ru("track_stiffness", 1.0, 0.0016, 0.003)]
     assert effect_ahead_of_alternative(ru, "payload") is None
     assert effect_ahead_of_alternative([], "payload") is None  # no conditional stage (nothing named)
+
+
+def test_nothing_named_ranks_what_the_model_lacks_before_recalibrations() -> None:
+    # spent blind 90909 case 9: an order-8 polygon (0.4 % of the band distance) alone; nothing reaches the
+    # naming floor 0.02, and the model's own 10.5 Hz bending mode retuned to 9.82 Hz (-6.7 %, within the
+    # ±20 % tolerance), a 5 % payload and a 10 % damping change scored above the polygon
+    from comfort_nodes.diagnosis.diagnose import CandidateResult, Diagnosis
+
+    def c(key: str, score: float, params: dict) -> CandidateResult:
+        return CandidateResult(key, key, "", 0.2, [], [], params, 1.0, 1.0, 0.0, score, None)
+
+    cands = [c("flexible_modes", 0.0172, {"f_hz": 9.8175, "zeta": 0.0252}), c("payload", 0.0046, {"mass_scale": 1.0505}),
+             c("suspension", 0.0033, {"k_scale": 1.0, "c_scale": 0.9027}),
+             c("wheel_polygon", 0.0016, {"wheelset": 2, "order": 8, "amplitude_m": 3e-4}),
+             c("track_stiffness", 0.0009, {"scale": 1.1794}), c("long_wavelength", 0.0, {})]
+    d = Diagnosis(None, None, None, 0.0, None, None, None, {}, cands, None, {}, [], "test",  # type: ignore[arg-type]
+                  mode_hz=10.5, floor_density=1e-3)
+    assert d.identified == []
+    assert d.ranking[:2] == ["wheel_polygon", "flexible_modes"]
+    assert sorted(d.ranking) == sorted(x.key for x in cands)

@@ -87,9 +87,21 @@ class Diagnosis:
     @property
     def ranking(self) -> list[str]:
         """Effect keys, most likely first: the named effects (best, then its partner when the pair
-        helps), then the other candidates by score."""
+        helps), then the other candidates by score.
+
+        When nothing is named (the best scores below the naming floor 0.02: no candidate explains the gap
+        beyond model-form noise), the candidates fitted *beyond* the model's parameter tolerance with a
+        positive score come first, then the rest: a rescaling within tolerance (the model's own bending
+        mode retuned, a suspension or mass scale) tells the user what to recalibrate, not what the model
+        lacks (session 9's rule 1, :func:`calibration_order`, for a diagnosis with no conditional stage;
+        spent blind 90909 case 9: an order-8 polygon, 0.4 % of the band distance, ranked behind a -6.7 %
+        bending retune, a 5 % payload and a 10 % damping change)."""
         named = self.identified
-        if named and self.combination is None and self.alternative and self.alternative not in named:
+        if not named:  # nothing named: what the model lacks before what only recalibrates it
+            named = [c.key for c in self.candidates if c.score > 0 and tolerance_factor(
+                c.key, c.params, self.param_tolerance, self.floor_density, self.mode_hz) >= 0.5]
+            return named + [c.key for c in self.candidates if c.key not in named]
+        if self.combination is None and self.alternative and self.alternative not in named:
             # the other explanation of the same rigid-mode gap, behind an effect seen in what is left of it
             ahead = effect_ahead_of_alternative(self.runner_up, self.alternative)
             named = named + ([ahead] if ahead else []) + [self.alternative]

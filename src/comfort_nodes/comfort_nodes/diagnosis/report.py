@@ -79,6 +79,10 @@ def verdict(d: Diagnosis) -> str:
     if not d.candidates or d.candidates[0].score < 0.02:
         parts.append("No candidate in the library explains the gap: none both reproduces its signature and "
                      "shrinks the spectra when simulated.")
+        leads = [r for r in _ranked(d)[:2] if r.score > 0]
+        if leads:
+            parts.append("Weak leads, most likely first (changes beyond the model's parameter tolerance before "
+                         "recalibrations within it): " + ", ".join(f"{r.title} ({_fmt_params(r.params)})" for r in leads) + ".")
         return " ".join(parts)
     best = d.candidates[0]
     parts.append(f"Most likely cause: {best.title} ({_fmt_params(best.params)}); simulated with it, the band-level "
