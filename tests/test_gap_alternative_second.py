@@ -59,3 +59,43 @@ def test_nothing_named_ranks_what_the_model_lacks_before_recalibrations() -> Non
     assert d.identified == []
     assert d.ranking[:2] == ["wheel_polygon", "flexible_modes"]
     assert sorted(d.ranking) == sorted(x.key for x in cands)
+
+
+def _diag(cands: list, runner_up: list[dict], alternative: str | None, pair_key: str | None = None):
+    from comfort_nodes.diagnosis.diagnose import CandidateResult, Diagnosis
+
+    res = [CandidateResult(k, k, "", 0.3, [], [], p, 1.0, 1.0, 0.0, sc, None) for k, sc, p in cands]
+    pair = CandidateResult(pair_key, pair_key, "combination", 0.3, [], [], {}, 1.0, 1.0, 0.0, 0.0, None) if pair_key else None
+    return Diagnosis(None, None, None, 0.0, None, None, None, {}, res, None, {}, [], "test",  # type: ignore[arg-type]
+                     runner_up=runner_up, pair=pair, pair_rule={"beyond_tolerance": False, "named": False} if pair else {},
+                     alternative=alternative, mode_hz=10.5, floor_density=1e-3)
+
+
+def test_bending_retune_down_behind_a_suspension_is_the_payloads_second_place() -> None:
+    # blind 11235 case 49 (suspension k x2.13, c x0.40 + payload x1.63): given the suspension the payload's own
+    # fit removes 3 % of the rest, the model's 10.5 Hz bending mode retuned down to 8.25 Hz 48 %: a mass moves
+    # the bending by sqrt(1/M) (1.63 -> 8.2 Hz), a suspension change does not; ranked suspension, flexible
+    ru = [_ru("flexible_modes", 0.841, 0.1908, 0.478), _ru("payload", 0.172, 0.0023, 0.029),
+          _ru("track_stiffness", 1.0, 0.0017, 0.003)]
+    ru[0]["params"] = {"f_hz": 8.25, "zeta": 0.0106}
+    d = _diag([("suspension", 0.1818, {"k_scale": 1.28, "c_scale": 0.35}), ("flexible_modes", 0.076, {"f_hz": 8.08}),
+               ("track_stiffness", 0.0082, {"scale": 6.0}), ("payload", 0.0455, {"mass_scale": 1.09})], ru, None,
+              "suspension+flexible_modes")
+    assert d.ranking[:3] == ["suspension", "payload", "flexible_modes"]
+    ru[0]["params"] = {"f_hz": 12.4, "zeta": 0.0106}  # retuned *up*: no mass does that; the order stays
+    assert d.ranking[:2] == ["suspension", "flexible_modes"]
+
+
+def test_bending_retune_counts_for_the_payload_against_a_rival() -> None:
+    # blind 24680 case 17, payload x1.68 alone ranked suspension first (k x0.54, c x0.44), payload the family's
+    # alternative: given the suspension the payload itself is within tolerance (0.0004), but the retune of the
+    # bending mode to 8.62 Hz (0.088) is its fingerprint and outscores the order-1 line a polygon takes (0.056)
+    ru = [_ru("payload", 0.163, 0.0004, 0.006), _ru("flexible_modes", 0.651, 0.0883, 0.286),
+          _ru("wheel_polygon", 1.0, 0.0557, 0.104), _ru("track_stiffness", 1.0, 0.0022, 0.004)]
+    ru[1]["params"] = {"f_hz": 8.625, "zeta": 0.027}
+    assert effect_ahead_of_alternative(ru, "payload") == "flexible_modes"  # the retune alone, not as the payload's
+    assert effect_ahead_of_alternative(ru, "payload", fingerprint=0.0883) is None
+    d = _diag([("suspension", 0.4957, {"k_scale": 0.54, "c_scale": 0.44}), ("flexible_modes", 0.0251, {"f_hz": 8.5}),
+               ("wheel_polygon", 0.0002, {"order": 1}), ("payload", 0.315, {"mass_scale": 1.64})], ru, "payload",
+              "suspension+flexible_modes")
+    assert d.ranking[:2] == ["suspension", "payload"]

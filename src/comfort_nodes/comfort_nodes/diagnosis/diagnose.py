@@ -101,15 +101,20 @@ class Diagnosis:
             named = [c.key for c in self.candidates if c.score > 0 and tolerance_factor(
                 c.key, c.params, self.param_tolerance, self.floor_density, self.mode_hz) >= 0.5]
             return named + [c.key for c in self.candidates if c.key not in named]
+        retune = bending_retune_down(self.runner_up, self.mode_hz) if named == ["suspension"] else None
         if self.combination is None and self.alternative and self.alternative not in named:
             # the other explanation of the same rigid-mode gap, behind an effect seen in what is left of it
-            ahead = effect_ahead_of_alternative(self.runner_up, self.alternative)
+            ahead = effect_ahead_of_alternative(self.runner_up, self.alternative,
+                                                float(retune["score"]) if retune and self.alternative == "payload" else 0.0)
             named = named + ([ahead] if ahead else []) + [self.alternative]
         elif named and self.pair is not None and self.combination is None and self.pair_rule.get("beyond_tolerance", True):
             # the runner-up, not named; a runner-up whose fit is an ordinary model-tolerance rescaling is no
             # effect, and the conditional ranking below (tolerance-weighted) orders the second place instead
             named = named + [k for k in self.pair.key.split("+") if k not in named]
-        return named + [c.key for c in self.candidates if c.key not in named]
+        rank = named + [c.key for c in self.candidates if c.key not in named]
+        if retune and self.combination is None and rank[1:2] == ["flexible_modes"] and "payload" in rank:
+            rank = [rank[0], "payload", *[k for k in rank[1:] if k != "payload"]]  # the retune is the payload's
+        return rank
 
     @property
     def identified(self) -> list[str]:
@@ -121,7 +126,26 @@ class Diagnosis:
         return [self.candidates[0].key]
 
 
-def effect_ahead_of_alternative(runner_up: list[dict], alternative: str) -> str | None:
+def bending_retune_down(runner_up: list[dict], mode_hz: float | None) -> dict | None:
+    """The conditional stage's refit (``Diagnosis.runner_up``) of the bending mode the user's model already
+    has (``mode_hz``) to a *lower* frequency, or None.
+
+    Given a secondary-suspension fit as the best effect, this is what a payload leaves in the residual:
+    the first bending frequency f = (4.730/L)²·sqrt(EI/mu) falls as sqrt(1/M) with a car-body mass M
+    (mu grows), while a suspension change leaves it where it is; and the payload's own conditional fit
+    cannot take it, since added mass would move the rigid modes the suspension has already matched
+    (blind 11235 case 49, suspension k x2.13, c x0.40 + payload x1.63: given the suspension, the
+    payload removes 3 % of the rest, the bending retune 10.5 -> 8.25 Hz 48 %; 24680 case 17, payload
+    x1.68 alone ranked suspension first: retune to 8.62 Hz). So in the second place behind the
+    suspension the payload stands for that retune (see :attr:`Diagnosis.ranking`), and in
+    :func:`effect_ahead_of_alternative` the retune's score is the payload's."""
+    if mode_hz is None:
+        return None
+    u = next((u for u in runner_up if u["key"] == "flexible_modes" and u.get("fitted") and u.get("params")), None)
+    return u if u is not None and float(u["params"].get("f_hz", mode_hz)) < mode_hz else None
+
+
+def effect_ahead_of_alternative(runner_up: list[dict], alternative: str, fingerprint: float = 0.0) -> str | None:
     """The candidate ranked second ahead of the rigid-body family's alternative (:func:`family_alternative`),
     or None.
 
@@ -136,11 +160,13 @@ def effect_ahead_of_alternative(runner_up: list[dict], alternative: str) -> str 
     2.5 mm flat ranked suspension, payload (conditional 0.024, within tolerance), flat (conditional 0.094,
     13 % of the rest removed). When the alternative is itself beyond tolerance given the best (dev 5/7:
     payload x1.5 and a suspension change both hidden), or no such candidate exists (every saved case with
-    the payload hidden and the suspension first), nothing changes."""
+    the payload hidden and the suspension first), nothing changes. ``fingerprint``: the conditional score
+    of what else speaks for the alternative given the best (for a payload behind a suspension, the
+    downward retune of the model's bending mode, :func:`bending_retune_down`)."""
     alt = next((u for u in runner_up if u["key"] == alternative and u.get("fitted")), None)
     if alt is None or alt["tolerance_factor"] >= 0.5:
         return None
-    floor = max(CALIBRATION_MIN_SCORE, float(alt["score"]))
+    floor = max(CALIBRATION_MIN_SCORE, float(alt["score"]), fingerprint)
     rivals = [u for u in runner_up if u.get("fitted") and u["key"] != alternative
               and u["tolerance_factor"] >= 0.5 and u["score"] > floor]
     return str(max(rivals, key=lambda u: u["score"])["key"]) if rivals else None
