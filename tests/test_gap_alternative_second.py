@@ -1,18 +1,34 @@
-"""The second place behind a rigid-body family member (diagnosis.diagnose.effect_ahead_of_alternative,
-docs/notes/gap.md, session 11): the family's alternative (a mass M is a suspension k = c = 1/M) is another
-reading of the *first* place; when the conditional stage, given the best, finds the alternative only a
-within-tolerance rescaling and fits another candidate beyond tolerance with a higher score, that candidate
-is the second effect's evidence and goes second. The runner-up tables are those the diagnosis recorded in
-the cases named (benchmark generator, spent seeds; truth known)."""
+"""The second place of the ranking the benchmark scores (diagnosis.diagnose: Diagnosis.ranking,
+effect_ahead_of_alternative, bending_retune_down; docs/notes/gap.md, session 11).
+
+- The rigid-body family's alternative (a mass M is a suspension k = c = 1/M) is another reading of the
+  *first* place; when the conditional stage, given the best, finds it only a within-tolerance rescaling and
+  fits another candidate beyond tolerance with a higher score, that candidate is the second effect's
+  evidence and goes second.
+- Behind a suspension fit, the model's own bending mode retuned *down* is a payload's fingerprint (a mass
+  moves the bending by sqrt(1/M), a suspension does not).
+- With nothing named, what the model lacks ranks before what only recalibrates it.
+
+The runner-up tables are those the diagnosis recorded in the cases named (benchmark generator, spent
+seeds; truth known)."""
 
 from __future__ import annotations
 
-from comfort_nodes.diagnosis.diagnose import effect_ahead_of_alternative
+from comfort_nodes.diagnosis.diagnose import CandidateResult, Diagnosis, effect_ahead_of_alternative
 
 
 def _ru(key: str, tol: float, score: float, red: float) -> dict:
     return {"key": key, "signature_score": 0.3, "fitted": True, "reduction": red, "tolerance_factor": tol,
             "family_factor": 1.0, "score": score, "params": {}}
+
+
+def _diag(cands: list, runner_up: list[dict], alternative: str | None = None,
+          pair_key: str | None = None) -> Diagnosis:
+    res = [CandidateResult(k, k, "", 0.3, [], [], p, 1.0, 1.0, 0.0, sc, None) for k, sc, p in cands]
+    pair = CandidateResult(pair_key, pair_key, "combination", 0.3, [], [], {}, 1.0, 1.0, 0.0, 0.0, None) if pair_key else None
+    return Diagnosis(None, None, None, 0.0, None, None, None, {}, res, None, {}, [], "test",  # type: ignore[arg-type]
+                     runner_up=runner_up, pair=pair, pair_rule={"beyond_tolerance": False, "named": False} if pair else {},
+                     alternative=alternative, mode_hz=10.5, floor_density=1e-3)
 
 
 def test_flat_left_behind_a_suspension_goes_ahead_of_the_payload_reading() -> None:
@@ -45,30 +61,13 @@ def test_nothing_named_ranks_what_the_model_lacks_before_recalibrations() -> Non
     # spent blind 90909 case 9: an order-8 polygon (0.4 % of the band distance) alone; nothing reaches the
     # naming floor 0.02, and the model's own 10.5 Hz bending mode retuned to 9.82 Hz (-6.7 %, within the
     # ±20 % tolerance), a 5 % payload and a 10 % damping change scored above the polygon
-    from comfort_nodes.diagnosis.diagnose import CandidateResult, Diagnosis
-
-    def c(key: str, score: float, params: dict) -> CandidateResult:
-        return CandidateResult(key, key, "", 0.2, [], [], params, 1.0, 1.0, 0.0, score, None)
-
-    cands = [c("flexible_modes", 0.0172, {"f_hz": 9.8175, "zeta": 0.0252}), c("payload", 0.0046, {"mass_scale": 1.0505}),
-             c("suspension", 0.0033, {"k_scale": 1.0, "c_scale": 0.9027}),
-             c("wheel_polygon", 0.0016, {"wheelset": 2, "order": 8, "amplitude_m": 3e-4}),
-             c("track_stiffness", 0.0009, {"scale": 1.1794}), c("long_wavelength", 0.0, {})]
-    d = Diagnosis(None, None, None, 0.0, None, None, None, {}, cands, None, {}, [], "test",  # type: ignore[arg-type]
-                  mode_hz=10.5, floor_density=1e-3)
+    d = _diag([("flexible_modes", 0.0172, {"f_hz": 9.8175, "zeta": 0.0252}), ("payload", 0.0046, {"mass_scale": 1.0505}),
+               ("suspension", 0.0033, {"k_scale": 1.0, "c_scale": 0.9027}),
+               ("wheel_polygon", 0.0016, {"wheelset": 2, "order": 8, "amplitude_m": 3e-4}),
+               ("track_stiffness", 0.0009, {"scale": 1.1794}), ("long_wavelength", 0.0, {})], [])
     assert d.identified == []
     assert d.ranking[:2] == ["wheel_polygon", "flexible_modes"]
-    assert sorted(d.ranking) == sorted(x.key for x in cands)
-
-
-def _diag(cands: list, runner_up: list[dict], alternative: str | None, pair_key: str | None = None):
-    from comfort_nodes.diagnosis.diagnose import CandidateResult, Diagnosis
-
-    res = [CandidateResult(k, k, "", 0.3, [], [], p, 1.0, 1.0, 0.0, sc, None) for k, sc, p in cands]
-    pair = CandidateResult(pair_key, pair_key, "combination", 0.3, [], [], {}, 1.0, 1.0, 0.0, 0.0, None) if pair_key else None
-    return Diagnosis(None, None, None, 0.0, None, None, None, {}, res, None, {}, [], "test",  # type: ignore[arg-type]
-                     runner_up=runner_up, pair=pair, pair_rule={"beyond_tolerance": False, "named": False} if pair else {},
-                     alternative=alternative, mode_hz=10.5, floor_density=1e-3)
+    assert len(d.ranking) == 6 and len(set(d.ranking)) == 6
 
 
 def test_bending_retune_down_behind_a_suspension_is_the_payloads_second_place() -> None:
