@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from comfort_nodes.diagnosis.align import chainage_from_speed, find_offset
-from comfort_nodes.diagnosis.fit import apply_misalignment, fit_additive, search_log
+from comfort_nodes.diagnosis.fit import apply_highpass, apply_misalignment, fit_additive, search_log
 from comfort_nodes.diagnosis.localise import (
     band_gap,
     event_gap,
@@ -154,3 +154,19 @@ def test_recording_rejects_nan_with_time() -> None:
     a[50, 1] = np.nan
     with pytest.raises(ValueError, match=r"/imu/centre has NaN/Inf at t = 0.195"):
         _rec({"centre": a})
+
+
+def test_piezo_highpass_of_a_running_sensor_has_no_start_up_ring() -> None:
+    # a sensor powered before the record: gravity in steady state (output 0 from the first sample, not a
+    # 9.81 m/s² step ringing for ~1/(2 pi fc) s); a tone at 4 fc passes with the 2nd-order Butterworth gain
+    # |H|² = (f/fc)^4 / (1 + (f/fc)^4) (closed form)
+    fc, f = 1.5, 6.0
+    t = np.arange(int(60 * FS)) / FS
+    z = 9.81 + 0.1 * np.sin(2 * np.pi * f * t)
+    acc = np.column_stack([np.zeros_like(t), np.zeros_like(t), z])
+    out = apply_highpass(_rec({"centre": acc}), fc).acc["centre"][:, 2]
+    assert np.max(np.abs(out[: int(FS)])) < 0.15  # the tone (0.1) and its own phase transient, no ring of g
+    gain = np.sqrt((f / fc) ** 4 / (1 + (f / fc) ** 4))
+    tail = out[int(10 * FS):]
+    assert np.sqrt(2) * tail.std() == pytest.approx(0.1 * gain, rel=0.01)
+    assert abs(tail.mean()) < 1e-4

@@ -43,6 +43,15 @@ def test_noise_density_bias_range_lsb():
     assert acc[0] == pytest.approx([0.12, 0.12, 0.12])
 
 
+def test_piezo_highpass_starts_in_steady_state():
+    # the sensor ran before the simulation: gravity (DC) gives no start-up ring on z from the first sample
+    fs = 512.0
+    acc = np.zeros((int(fs * 4), 3))
+    acc[:, 2] = 9.81
+    out, _ = _run(dataclasses.replace(OFF, piezo_highpass_hz=1.0), acc, fs=fs)
+    assert np.max(np.abs(out[:, 2])) < 1e-9
+
+
 def test_piezo_highpass_removes_dc_and_antialias():
     fs = 1024.0
     t = np.arange(int(fs * 20)) / fs

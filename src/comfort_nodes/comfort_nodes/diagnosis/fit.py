@@ -158,9 +158,14 @@ def search_log(fun: Callable[[float], float], lo: float, hi: float, maxiter: int
 
 # ------------------------------------------------------------------ sensor effects on simulated IMU data
 def apply_highpass(rec: Recording, fc_hz: float, order: int = 2) -> Recording:
-    """Piezo-electric accelerometer: no DC, Butterworth high-pass at fc (seed 000 section 2.1)."""
+    """Piezo-electric accelerometer: no DC, Butterworth high-pass at fc (seed 000 section 2.1), running
+    before the recording starts: its state is the steady state of each channel's mean (gravity), as a sensor
+    that has been powered for a while is; started from rest, the 9.8 m/s² step on z would ring for
+    ~1/(2·pi·fc) s at the start of the run, which no recording of a running sensor has."""
     sos = signal.butter(order, fc_hz, "highpass", fs=rec.fs_hz, output="sos")
-    return rec.with_acc({p: signal.sosfilt(sos, a, axis=0) for p, a in rec.acc.items()}, rec.name + "+highpass")
+    zi = signal.sosfilt_zi(sos)[:, :, None]
+    return rec.with_acc({p: signal.sosfilt(sos, a, axis=0, zi=zi * a.mean(axis=0)[None, None, :])[0]
+                         for p, a in rec.acc.items()}, rec.name + "+highpass")
 
 
 def apply_noise(rec: Recording, density_mps2_rthz: float, seed: int = 777) -> Recording:

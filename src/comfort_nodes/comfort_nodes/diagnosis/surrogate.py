@@ -339,8 +339,9 @@ def simulate(scn: SurrogateScenario, t_s: np.ndarray, speed_mps: np.ndarray, x0_
         if e.misalign_rad:
             c, s = np.cos(e.misalign_rad), np.sin(e.misalign_rad)
             tri[1], tri[2] = c * tri[1] + s * tri[2], -s * tri[1] + c * tri[2]
-        if sos_hp is not None:
-            tri = signal.sosfilt(sos_hp, tri, axis=1)
+        if sos_hp is not None:  # running before the record starts: steady state of the mean (no start-up ring)
+            zi = signal.sosfilt_zi(sos_hp)[:, None, :] * tri.mean(axis=1)[None, :, None]
+            tri = signal.sosfilt(sos_hp, tri, axis=1, zi=zi)[0]
         tri = tri + rng.normal(0.0, sigma, tri.shape)
         acc[pos] = tri.T.copy()
     return Recording(np.asarray(t_s, float), np.asarray(speed_mps, float), x[::over][:n_out].copy(), acc, name,

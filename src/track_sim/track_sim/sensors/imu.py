@@ -126,7 +126,9 @@ class ImuModel:
             gyro = gyro @ self._r
         if self._hp is not None:
             if not self._started:
-                self._hp_zi = np.zeros_like(self._hp_zi)
+                # a piezo sensor has been running before the simulation starts: the steady state of the first
+                # sample (gravity), so no 9.8 m/s² start-up ring on z
+                self._hp_zi = scipy.signal.sosfilt_zi(self._hp)[:, :, None] * acc[0][None, None, :]
             acc, self._hp_zi = scipy.signal.sosfilt(self._hp, acc, axis=0, zi=self._hp_zi)
         both = np.hstack([acc, gyro])
         if self._aa is not None:
