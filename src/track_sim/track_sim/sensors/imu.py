@@ -106,12 +106,11 @@ class ImuModel:
         self._r = rotation_matrix(*config.misalignment_rad) if any(config.misalignment_rad) else None
         self._hp = (scipy.signal.butter(2, config.piezo_highpass_hz, "highpass", fs=fs_in_hz, output="sos")
                     if config.piezo_highpass_hz else None)
-        self._hp_zi = None if self._hp is None else np.zeros((self._hp.shape[0], 2, 3))
+        self._hp_zi: np.ndarray | None = None  # set to the steady state of the first sample
         # causal anti-alias low-pass (8th-order Butterworth at 0.4 x output rate), as in a real ADC chain
         self._aa = (scipy.signal.butter(8, 0.4 * config.fs_hz, "lowpass", fs=fs_in_hz, output="sos")
                     if (config.antialias and self.q > 1) else None)
-        self._aa_zi = None if self._aa is None else np.zeros((self._aa.shape[0], 2, 6))
-        self._started = False
+        self._aa_zi: np.ndarray | None = None  # set to the steady state of the first sample
 
     def process(self, acc_mps2: np.ndarray, gyro_radps: np.ndarray, roll_rad: np.ndarray,
                 pitch_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -125,19 +124,18 @@ class ImuModel:
             acc = acc @ self._r            # body -> sensor axes: v_s = R^T v_b
             gyro = gyro @ self._r
         if self._hp is not None:
-            if not self._started:
+            if self._hp_zi is None:
                 # a piezo sensor has been running before the simulation starts: the steady state of the first
                 # sample (gravity), so no 9.8 m/s² start-up ring on z
                 self._hp_zi = scipy.signal.sosfilt_zi(self._hp)[:, :, None] * acc[0][None, None, :]
             acc, self._hp_zi = scipy.signal.sosfilt(self._hp, acc, axis=0, zi=self._hp_zi)
         both = np.hstack([acc, gyro])
         if self._aa is not None:
-            if not self._started:
+            if self._aa_zi is None:
                 # start from the steady state of the first sample (no start-up transient on gravity)
                 zi0 = scipy.signal.sosfilt_zi(self._aa)
                 self._aa_zi = zi0[:, :, None] * both[0][None, None, :]
             both, self._aa_zi = scipy.signal.sosfilt(self._aa, both, axis=0, zi=self._aa_zi)
-        self._started = True
         idx = np.arange((-self._phase) % self.q, len(both), self.q)
         self._phase = (self._phase + len(both)) % self.q
         both = both[idx]
