@@ -146,6 +146,8 @@ def main() -> int:
     ap.add_argument("--shard", default=None, help="I/N: run only the cases i with i %% N == I (with --save)")
     ap.add_argument("--independent", action="store_true", help="only the independent-model cases (with --save)")
     ap.add_argument("--save", default=None, help="pickle the shard's results here")
+    ap.add_argument("--floor-only", action="store_true",
+                    help="the recording car has car-body floor IMUs only (no bogie-frame IMUs); same cases")
     ap.add_argument("--merge", nargs="+", default=None, help="summarise pickled shards")
     ap.add_argument("--rerank", action="store_true",
                     help="with --merge: re-read each case's ranking with the current code from its slim diagnosis "
@@ -187,7 +189,7 @@ def main() -> int:
                 out["wall_s"] = time.perf_counter() - t0
                 Path(a.save).write_bytes(pickle.dumps(out))
 
-            run_cases(range(i, k, n), a.seed, save, 30.0 if a.quick else 40.0)
+            run_cases(range(i, k, n), a.seed, save, 30.0 if a.quick else 40.0, not a.floor_only)
         out["wall_s"] = time.perf_counter() - t0
         Path(a.save).write_bytes(pickle.dumps(out))
         return 0

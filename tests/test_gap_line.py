@@ -7,6 +7,9 @@ sinusoid of amplitude A over the same background as a unit sinusoid A_u raises t
 process have no line, whatever their estimation noise; (3) the constructed truth of the reference
 model (the blind benchmark's case generator, dev seed 5): the hidden effect and its parameters, and its
 share of the band-level distance, from simulating the user's model with the true effect added.
+The benchmark cases are read with the car-body floor IMUs only (``frame_sensors=False``): that is the
+recording the line objective exists for; on a bogie frame (session 12) case 5/35's polygon is plain in
+the band levels too (oracle share 0.49 against 0.014 on the floor).
 Synthetic fixtures as in test_gap_signatures.py (band-limited noise, lines).
 """
 
@@ -77,7 +80,7 @@ def test_polygon_with_a_tiny_band_share_ranks_first() -> None:
     so the case stays the one the band objective cannot see), and before session 8 a payload x0.88 fit
     ranked first. Its line stands 16 dB out of its neighbourhood over the rear bogie: ranked first, the
     order exact, a wheelset of the rear bogie."""
-    case = bm.make_case(35, 5)
+    case = bm.make_case(35, 5, frame_sensors=False)
     assert case.hidden["wheel_polygon"]["order"] == 7 and len(case.hidden) == 1
     r = bm.run_case(case, 5, keep=True)
     assert r.oracle_share["wheel_polygon"] < 0.03
@@ -93,7 +96,7 @@ def test_mode_just_off_a_wheel_order_is_no_polygon() -> None:
     of its neighbourhood than in the model at every position, with only 4-5 dB more power: power moved
     onto the line, none added. The line objective must not count (polygon ranked second with it),
     the high-pass first."""
-    case = bm.make_case(28, 5)
+    case = bm.make_case(28, 5, frame_sensors=False)
     assert set(case.hidden) == {"sensor_highpass"}
     r = bm.run_case(case, 5)
     assert r.ranking[0] == "sensor_highpass"
@@ -107,7 +110,7 @@ def test_missing_mode_on_a_wheel_order_is_the_mode() -> None:
     ends (its antinodes) better than a polygon on one wheelset; the polygon is credited only what the
     mode does not explain (diagnose.line_credit), and the mode ranks first (with the line credited in
     full the polygon ranked first)."""
-    case = bm.make_case(33, 7)
+    case = bm.make_case(33, 7, frame_sensors=False)
     assert set(case.hidden) == {"flexible_modes"}
     r = bm.run_case(case, 7)
     assert r.ranking[0] == "flexible_modes", r.ranking

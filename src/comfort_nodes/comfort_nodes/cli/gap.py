@@ -66,6 +66,8 @@ def _benchmark_main(argv: list[str]) -> int:
     ap.add_argument("--seed", type=int, default=0, help="random seed of the case generator")
     ap.add_argument("--duration-s", type=float, default=40.0, help="length of each run (s)")
     ap.add_argument("-o", "--out", default=None, help="write benchmark.json here")
+    ap.add_argument("--floor-only", action="store_true", help="the recording car has car-body floor IMUs only "
+                    "(default: also one IMU on each bogie frame, /imu/bogie_front and /imu/bogie_rear)")
     a = ap.parse_args(argv)
     if a.K < 1:
         ap.error("-K must be >= 1")
@@ -74,7 +76,8 @@ def _benchmark_main(argv: list[str]) -> int:
     from comfort_nodes.diagnosis.benchmark import confusion_text, run_benchmark
 
     bar = tqdm(total=a.K, desc="blind cases", unit="case", file=sys.stderr)
-    s = run_benchmark(a.K, a.seed, progress=lambda r: bar.update(1), duration_s=a.duration_s)
+    s = run_benchmark(a.K, a.seed, progress=lambda r: bar.update(1), duration_s=a.duration_s,
+                      frame_sensors=not a.floor_only)
     bar.close()
     print(f"K = {s['k']}, seed = {a.seed}")
     print(f"top-1 {100 * s['top1']:.0f} % (goal >= 90 %), top-2 {100 * s['top2']:.0f} % (goal >= 97 %); top-2 over the "

@@ -144,9 +144,12 @@ def _hidden(rng: np.random.Generator, key: str, truth: sg.SurrogateScenario, use
 
 
 def make_case(index: int, seed: int, n_effects: int | None = None, duration_s: float = 40.0,
-              effects: tuple[str, ...] = EFFECTS) -> Case:
+              effects: tuple[str, ...] = EFFECTS, frame_sensors: bool = True) -> Case:
+    """Case ``index`` of seed ``seed``. The recording car has the five car-body floor IMUs and, with
+    ``frame_sensors``, one on each bogie frame (as a test vehicle carries them; the same draws either way)."""
     rng = np.random.default_rng([seed, index])
-    user = sg.SurrogateScenario(track_seed=int(rng.integers(1, 10**6)), route_length_m=5200.0)
+    user = sg.SurrogateScenario(track_seed=int(rng.integers(1, 10**6)), route_length_m=5200.0,
+                                frame_sensors=frame_sensors)
     truth = user.copy()
     for name in sg.PERTURBABLE:
         setattr(truth.vehicle, name, getattr(truth.vehicle, name) * float(rng.uniform(0.85, 1.15)))
@@ -293,16 +296,16 @@ def param_error(key: str, true: dict, fitted: dict) -> float:
 
 
 def run_benchmark(k: int = 50, seed: int = 0, progress: Callable[[CaseResult], None] | None = None,
-                  duration_s: float = 40.0) -> dict:
-    return summarise(run_cases(range(k), seed, progress, duration_s))
+                  duration_s: float = 40.0, frame_sensors: bool = True) -> dict:
+    return summarise(run_cases(range(k), seed, progress, duration_s, frame_sensors))
 
 
 def run_cases(indices: Iterable[int], seed: int = 0, progress: Callable[[CaseResult], None] | None = None,
-              duration_s: float = 40.0) -> list[CaseResult]:
+              duration_s: float = 40.0, frame_sensors: bool = True) -> list[CaseResult]:
     """The cases ``indices`` of the benchmark (a shard of it; :func:`summarise` merges shards)."""
     results = []
     for i in indices:
-        case = make_case(i, seed, duration_s=duration_s)
+        case = make_case(i, seed, duration_s=duration_s, frame_sensors=frame_sensors)
         r = run_case(case, seed)
         results.append(r)
         if progress:

@@ -16,7 +16,7 @@ from scipy import ndimage, signal, stats
 from .backend import Backend
 from .fit import G, LineObjective, Objective, apply_sensor_edits, fit_additive, search_log
 from .localise import Spectra, spectra
-from .recording import Recording
+from .recording import FRAME_POSITIONS, Recording
 from .signatures import (
     OrderSpectrum,
     half_power_damping,
@@ -71,6 +71,10 @@ class Context:
         self.v = mf.mean_speed_mps
         self.r_wheel = backend.wheel_radius_m
         self.positions = [p for p in self.sp_m.psd if p in self.sp_b.psd]
+        # car-body floor sensors (what comfort and the car body's modes are read on) and bogie-frame sensors
+        # (where wheel and track sources stand out: one suspension stage from the wheelsets, not two)
+        self.frames = [p for p in FRAME_POSITIONS if p in self.positions]
+        self.body = [p for p in self.positions if p not in FRAME_POSITIONS] or self.positions
         self._om: tuple[OrderSpectrum, OrderSpectrum] | None = None
         self._lines: LineObjective | None = None
         self.mf, self.bf = mf, bf
@@ -111,8 +115,15 @@ class Context:
         return f() is not None if callable(f) else True
 
     @property
+    def body_ends(self) -> list[str]:
+        """Car-body floor sensors over the bogies (near the bending mode's antinodes at the ends)."""
+        return [p for p in ("front_bogie", "rear_bogie") if p in self.body] or self.body[:1]
+
+    @property
     def bogies(self) -> list[str]:
-        return [p for p in ("front_bogie", "rear_bogie") if p in self.positions] or self.positions[:1]
+        """Where a wheel or track source is read, front bogie first: the bogie frames when both are recorded,
+        else the car-body floor over each bogie."""
+        return self.frames if len(self.frames) == 2 else self.body_ends
 
     @property
     def max_order(self) -> int:
@@ -181,10 +192,10 @@ class FlexibleModes(Candidate):
     key, title, kind = "flexible_modes", "car-body flexible (bending) modes missing", "vehicle-fixed"
 
     def evidence(self, ctx: Context) -> Evidence:
-        peaks = {p: peak_in_band(ctx.f, ctx.ratio[p][:, 2], 6.0, 22.0) for p in ctx.positions}
-        ref = "centre" if "centre" in peaks else ctx.positions[0]
+        peaks = {p: peak_in_band(ctx.f, ctx.ratio[p][:, 2], 6.0, 22.0) for p in ctx.body}
+        ref = "centre" if "centre" in peaks else ctx.body[0]
         f0, ex_c = peaks[ref]
-        ends = [peaks[p][1] for p in ctx.bogies]
+        ends = [peaks[p][1] for p in ctx.body_ends]
         mids = [peaks[p][1] for p in ("front_5m", "rear_5m") if p in peaks]
         ev = Evidence(0.0)
         order = 2 * np.pi * ctx.r_wheel * f0 / ctx.v
@@ -315,7 +326,7 @@ class WheelFlat(Candidate):
 def bending_shift(ctx: Context) -> float:
     """log(measured / simulated frequency) of the first vertical bending peak at the centre: payload
     lowers it with the rigid modes (beam mass), secondary stiffness leaves it."""
-    ref = "centre" if "centre" in ctx.positions else ctx.positions[0]
+    ref = "centre" if "centre" in ctx.body else ctx.body[0]
 
     def peak(psd: np.ndarray, lo: float, hi: float) -> float:
         return peak_in_band(ctx.f, 10 * np.log10(ndimage.uniform_filter1d(psd, 5) + 1e-30), lo, hi)[0]
@@ -328,9 +339,9 @@ class Suspension(Candidate):
     key, title, kind = "suspension", "secondary suspension stiffness or damping off", "vehicle-fixed"
 
     def evidence(self, ctx: Context) -> Evidence:
-        rig = ctx.band_mean(0.6, 6.0, (1, 2))
+        rig = ctx.band_mean(0.6, 6.0, (1, 2), ctx.body)
         absdev = float(np.mean(np.abs(rig)))
-        ref = "centre" if "centre" in ctx.positions else ctx.positions[0]
+        ref = "centre" if "centre" in ctx.body else ctx.body[0]
         fm, _ = peak_in_band(ctx.f, 10 * np.log10(ctx.sp_m.psd[ref][:, 2] + 1e-30), 0.6, 2.5)
         fs_, _ = peak_in_band(ctx.f, 10 * np.log10(ctx.sp_b.psd[ref][:, 2] + 1e-30), 0.6, 2.5)
         ev = Evidence(_sig((absdev - 1.5) / 0.8))
@@ -359,7 +370,7 @@ class Payload(Candidate):
     key, title, kind = "payload", "payload (car-body mass) different", "vehicle-fixed"
 
     def evidence(self, ctx: Context) -> Evidence:
-        rig = ctx.band_mean(0.6, 6.0, (1, 2))
+        rig = ctx.band_mean(0.6, 6.0, (1, 2), ctx.body)
         absdev = float(np.mean(np.abs(rig)))
         bend = bending_shift(ctx)
         ev = Evidence(_sig((absdev - 1.5) / 0.8))
@@ -376,9 +387,9 @@ class Conicity(Candidate):
     key, title, kind = "conicity", "lateral wheel-rail parameters off (equivalent conicity)", "track-fixed"
 
     def evidence(self, ctx: Context) -> Evidence:
-        y = float(np.mean(np.abs(ctx.band_mean(0.5, 8.0, (1,)))))
-        z = float(np.mean(np.abs(ctx.band_mean(0.5, 8.0, (2,)))))
-        ref = "centre" if "centre" in ctx.positions else ctx.positions[0]
+        y = float(np.mean(np.abs(ctx.band_mean(0.5, 8.0, (1,), ctx.body))))
+        z = float(np.mean(np.abs(ctx.band_mean(0.5, 8.0, (2,), ctx.body))))
+        ref = "centre" if "centre" in ctx.body else ctx.body[0]
         fm, _ = peak_in_band(ctx.f, ctx.ratio[ref][:, 1], 0.5, 8.0)
         # the kinematic (Klingel) wavelength lambda_k = 2·pi·sqrt(r0·b/gamma) moved: the wheelsets' lateral
         # resonance over chainage sits at another wavelength, so the lateral ratio swings from a deficit at
@@ -400,7 +411,7 @@ class Conicity(Candidate):
         sel = (ctx.f >= 0.5) & (ctx.f <= 8.0)
         if not np.any(sel):
             return 0.0, float("nan"), float("nan")
-        r = ndimage.uniform_filter1d(np.mean([ctx.ratio[p][:, axis] for p in ctx.positions], axis=0), 5)[sel]
+        r = ndimage.uniform_filter1d(np.mean([ctx.ratio[p][:, axis] for p in ctx.body], axis=0), 5)[sel]
         fs = ctx.f[sel]
         return float(np.max(r) - np.min(r)), float(fs[int(np.argmax(r))]), float(fs[int(np.argmin(r))])
 
@@ -465,9 +476,10 @@ class SensorNoise(Candidate):
 
     def evidence(self, ctx: Context) -> Evidence:
         top = min(100.0, 0.45 * ctx.meas.fs_hz)
-        hi = np.array([ctx.band_mean(top * 0.5, top, (k,)) for k in range(3)])  # (3, npos) dB
+        # on the floor sensors: a bogie frame's own vibration in the top octave is far above a noise floor
+        hi = np.array([ctx.band_mean(top * 0.5, top, (k,), ctx.body) for k in range(3)])  # (3, npos) dB
         sel = (ctx.f >= top * 0.5) & (ctx.f <= top)
-        dens = np.array([[np.median(ctx.sp_m.psd[p][sel, k] - ctx.sp_b.psd[p][sel, k]) for p in ctx.positions]
+        dens = np.array([[np.median(ctx.sp_m.psd[p][sel, k] - ctx.sp_b.psd[p][sel, k]) for p in ctx.body]
                          for k in range(3)])
         flat = float(np.std(10 * np.log10(np.maximum(dens, 1e-30)))) if np.all(dens > 0) else 30.0
         ev = Evidence(_sig((float(np.min(hi)) - 2.0) / 1.0) * _sig((3.0 - flat) / 1.0))

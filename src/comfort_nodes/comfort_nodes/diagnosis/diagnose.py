@@ -71,6 +71,7 @@ class Diagnosis:
     floor_density: float = 0.0  # the user's model's sensor-noise floor (noise_floor_density), for the tolerance
     mode_hz: float | None = None  # the user's model's own first bending frequency (model_mode_hz)
     param_tolerance: float = 0.2  # diagnose()'s param_tolerance
+    unsimulated: list[str] = field(default_factory=list)  # recorded positions the user's scenario does not simulate
 
     def slim(self) -> Diagnosis:
         """A copy without the recordings and simulations (the ranking and its evidence only; small enough to
@@ -187,10 +188,10 @@ PAIR_HELD_SHRINK = 0.0  # ... and some of it on *every* held-out part (holdout.p
 def noise_floor_density(ctx: Context) -> float:
     """Upper bound of the user's model's sensor noise floor, (m/s²)/√Hz: the square root of the median
     one-sided PSD of the simulated run in the top octave below min(100 Hz, 0.45 fs), over positions and
-    axes (vibration there only raises it)."""
+    axes of the car-body floor sensors (vibration there only raises it; a bogie frame's is far above it)."""
     top = min(100.0, 0.45 * ctx.meas.fs_hz)
     sel = (ctx.f >= top * 0.5) & (ctx.f <= top)
-    vals = [float(np.median(ctx.sp_b.psd[p][sel, k])) for p in ctx.positions for k in range(3)]
+    vals = [float(np.median(ctx.sp_b.psd[p][sel, k])) for p in ctx.body for k in range(3)]
     return float(np.sqrt(max(float(np.median(vals)), 1e-30))) if vals else 0.0
 
 
@@ -329,6 +330,10 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
     x0 = float(meas.chainage_m[0])
     say("baseline simulation")
     base = backend.simulate({}, meas.t_s, meas.speed_mps, x0)
+    unsimulated = [p for p in meas.positions if p not in base.acc]
+    if unsimulated:  # e.g. bogie-frame IMUs recorded, the user's scenario has floor sensors only
+        say(f"not in the user's scenario, left out: /imu/{', /imu/'.join(unsimulated)}")
+        meas = meas.with_acc({p: a for p, a in meas.acc.items() if p in base.acc})
     al = find_offset(meas, base, max_lag_m)
     if abs(al.offset_m) > 0.5:
         x0 += al.offset_m
@@ -466,7 +471,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
                      getattr(backend, "name", "backend"), getattr(backend, "n_sims", 0) - n0, backend.wheel_radius_m,
                      runner_up, pair, rule, family_alternative(results, family) if combo is None and not calib else None,
                      {"stage1": family, "stage2": family2, "track_stage1": track1, "track_stage2": track2}, calib,
-                     floor_density=floor, mode_hz=mode_hz, param_tolerance=param_tolerance)
+                     floor_density=floor, mode_hz=mode_hz, param_tolerance=param_tolerance, unsimulated=unsimulated)
 
 
 WHEEL_FIXED = ("wheel_polygon", "wheel_flat")

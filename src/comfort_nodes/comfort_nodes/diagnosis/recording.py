@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-POSITIONS = ("front_bogie", "front_5m", "centre", "rear_5m", "rear_bogie")
+POSITIONS = ("front_bogie", "front_5m", "centre", "rear_5m", "rear_bogie")  # car-body floor
+FRAME_POSITIONS = ("bogie_front", "bogie_rear")  # bogie frames at their centres (track_sim names)
 AXES = ("x", "y", "z")
 
 
@@ -52,7 +53,8 @@ class Recording:
 
     @property
     def positions(self) -> list[str]:
-        return [p for p in POSITIONS if p in self.acc] + [p for p in self.acc if p not in POSITIONS]
+        known = POSITIONS + FRAME_POSITIONS
+        return [p for p in known if p in self.acc] + [p for p in self.acc if p not in known]
 
     @property
     def mean_speed_mps(self) -> float:

@@ -3,7 +3,7 @@ before and after a candidate is added.
 
 - band_db: RMS over one-third-octave bands 0.5-80 Hz, positions and the three axes of the level
   difference (dB);
-- rms_rel_err: mean over positions and axes of |a_w,sim / a_w,meas - 1| (EN 12299 weighting: Wd x, y; Wb z);
+- rms_rel_err: mean over the car-body floor positions (not the bogie frames) and axes of |a_w,sim / a_w,meas - 1| (EN 12299 weighting: Wd x, y; Wb z);
 - nmv_diff: mean over positions of |N_MV,sim - N_MV,meas| (EN 12299 standard method);
 - cc_corr: mean over positions of the correlation of the C_Cz series (5 s RMS, 1 s hop).
 """
@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .localise import band_distance_db, cc_series, nmv, spectra, weighted
-from .recording import Recording
+from .recording import FRAME_POSITIONS, Recording
 
 MEASURES = ("band_db", "rms_rel_err", "nmv_diff", "cc_corr")
 
@@ -24,6 +24,7 @@ def gap_measures(meas: Recording, sim: Recording, mask: np.ndarray | None = None
     wm, ws = weighted(meas), weighted(sim)
     fs = meas.fs_hz
     pos = [p for p in meas.positions if p in sim.acc]
+    pos = [p for p in pos if p not in FRAME_POSITIONS] or pos  # comfort is read on the car-body floor
     rel, dn, cor = [], [], []
     for p in pos:
         rm, rs = np.sqrt(np.mean(wm[p] ** 2, axis=0)), np.sqrt(np.mean(ws[p] ** 2, axis=0))

@@ -20,7 +20,7 @@ Model (linear, time domain, variable speed):
   white noise, anti-alias decimation from 2x the output rate.
 
 Integration: exact modal recursion of the state-space model (eigen-decomposition, one first-order
-complex recursion per mode, zero-order hold on the inputs) at 2x the output rate.
+complex recursion per mode, first-order hold on the inputs) at 2x the output rate.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from functools import lru_cache
 import numpy as np
 from scipy import signal
 
-from .recording import POSITIONS, Recording
+from .recording import FRAME_POSITIONS, POSITIONS, Recording
 
 G = 9.80665
 
@@ -103,6 +103,7 @@ class SurrogateScenario:
     positions: tuple = POSITIONS
     sensor_x_m: tuple = (9.0, 5.0, 0.0, -5.0, -9.0)
     base_noise_mps2_rthz: float = 3e-4
+    frame_sensors: bool = False  # IMUs on the two bogie frames (FRAME_POSITIONS), over the bogie centres
 
     def copy(self) -> SurrogateScenario:
         return copy.deepcopy(self)
@@ -276,12 +277,14 @@ def _modal_response(mass, c_mat, k_mat, ku, cu, rows, u: np.ndarray, h: float) -
     uu = np.vstack([u, du])
     lam, vec = np.linalg.eig(a_mat)
     drive = np.linalg.solve(vec, b_mat) @ uu
-    mid = 0.5 * (drive[:, 1:] + drive[:, :-1])
     z = np.zeros_like(drive)
     for k in range(len(lam)):
+        # first-order hold: exact for a drive linear between samples, z' = lam z + d(t):
+        # z[n+1] = a z[n] + (I0 - I1) d[n] + I1 d[n+1], I0 = (a - 1)/lam, I1 = (a - 1 - lam h)/(lam² h)
         a = np.exp(lam[k] * h)
-        g = (a - 1) / lam[k]
-        z[k, 1:] = signal.lfilter([g], [1, -a], mid[k])
+        i0 = (a - 1) / lam[k]
+        i1 = (a - 1 - lam[k] * h) / (lam[k] ** 2 * h)
+        z[k] = signal.lfilter([i1, i0 - i1], [1, -a], drive[k], zi=[-i1 * drive[k, 0]])[0]  # z[0] = 0: at rest
     return (c_out @ vec @ z).real + d_out @ uu
 
 
@@ -322,17 +325,21 @@ def simulate(scn: SurrogateScenario, t_s: np.ndarray, speed_mps: np.ndarray, x0_
             rz[i, kk] += (1 - frac) * imp
             rz[i, kk + 1] += frac * imp
     sx = np.asarray(scn.sensor_x_m, dtype=float)
+    positions = tuple(scn.positions) + (FRAME_POSITIONS if scn.frame_sensors else ())
     mass, c_mat, k_mat, ku, cu, rows, pitch_row = vertical_model(v, e, sx)
-    az_all = _modal_response(mass, c_mat, k_mat, ku, cu, np.vstack([rows, pitch_row]), rz, h)
+    frame_z = [_vec(mass.shape[0], {3: 1.0}), _vec(mass.shape[0], {5: 1.0})] if scn.frame_sensors else []
+    az_all = _modal_response(mass, c_mat, k_mat, ku, cu, np.vstack([rows, *frame_z, pitch_row]), rz, h)
     az, pitch_acc = az_all[:-1], az_all[-1]
     mass, c_mat, k_mat, ku, cu, rows = lateral_model(v, e, sx)
-    ay = _modal_response(mass, c_mat, k_mat, ku, cu, rows, ry, h)
-    ax = np.tile(-v.floor_height_m * pitch_acc, (len(sx), 1))
+    frame_y = [_vec(mass.shape[0], {2: 1.0}), _vec(mass.shape[0], {3: 1.0})] if scn.frame_sensors else []
+    ay = _modal_response(mass, c_mat, k_mat, ku, cu, np.vstack([rows, *frame_y]), ry, h)
+    # x: the floor sensors see the car body's pitch at the floor height; a frame sensor's x is left to noise
+    ax = np.vstack([np.tile(-v.floor_height_m * pitch_acc, (len(sx), 1)), np.zeros((len(frame_z), len(pitch_acc)))])
     rng = np.random.default_rng(noise_seed)
     acc = {}
     sos_hp = signal.butter(2, e.piezo_hz, "highpass", fs=fs, output="sos") if e.piezo_hz > 0 else None
     sigma = np.hypot(scn.base_noise_mps2_rthz, e.noise_mps2_rthz) * np.sqrt(fs / 2)
-    for i, pos in enumerate(scn.positions):
+    for i, pos in enumerate(positions):
         tri = np.vstack([ax[i], ay[i], az[i]])
         tri = signal.decimate(tri, over, ftype="fir", zero_phase=True, axis=1)[:, :n_out]
         tri[2] += G
