@@ -108,3 +108,22 @@ def test_wheel_sources_are_read_on_the_frames() -> None:
     assert ctx.body_ends == ["front_bogie", "rear_bogie"] and not set(ctx.body) & set(FRAME_POSITIONS)
     floor = rec.with_acc({p: a for p, a in rec.acc.items() if p not in FRAME_POSITIONS})
     assert Context(floor, floor, SurrogateBackend(scn), 200.0, split_mask(floor)).bogies == ["front_bogie", "rear_bogie"]
+
+
+def test_order_tracking_keeps_a_strong_high_line_sharp() -> None:
+    """A pure wheel-fixed line of order 7 at 38.8 m/s (94 Hz at fs = 256 Hz) under a ±4 % speed variation:
+    in the order spectrum its neighbourhood (0.12-1 order away) holds only the Hann window's leakage,
+    far below -50 dB (the ±1-order median of a Hann main lobe's sidelobes at >= 6 bins: < -60 dB). Linear
+    interpolation at the recorded rate modulated it into a plateau 24 dB under the line (session 12)."""
+    from comfort_nodes.diagnosis.recording import Recording
+    from comfort_nodes.diagnosis.signatures import line_prominence_db, order_spectrum
+
+    fs, r0 = 256.0, 0.46
+    t = np.arange(0, 40.0, 1 / fs)
+    v = 38.8 * (1 + 0.04 * np.sin(2 * np.pi * t / 31.0))
+    x = 400.0 + np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / fs)])
+    z = np.cos(7 * x / r0)
+    rec = Recording(t, v, x, {"bogie_rear": np.column_stack([0 * z, 0 * z, z])})
+    assert 7 * v.max() / (2 * np.pi * r0) < 0.45 * fs
+    os_ = order_spectrum(rec, r0)
+    assert line_prominence_db(os_, 7, "bogie_rear", half_width=0.06) > 50.0

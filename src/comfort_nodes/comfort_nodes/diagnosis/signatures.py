@@ -36,19 +36,33 @@ class OrderSpectrum:
     psd: dict[str, np.ndarray]  # position -> (no, 3)
 
 
+ORDER_UPSAMPLE = 8  # band-limited upsampling before the linear interpolation onto the chainage grid
+
+
 def order_spectrum(rec: Recording, wheel_radius_m: float, rev_per_seg: int = 48) -> OrderSpectrum:
     """Spectrum over wheel revolutions: signals resampled to uniform chainage (order tracking), so a
-    wheel-fixed line stays at its integer order whatever the speed variation."""
+    wheel-fixed line stays at its integer order whatever the speed variation.
+
+    The resampling is linear interpolation of the signal upsampled ORDER_UPSAMPLE times by a polyphase
+    FIR (``scipy.signal.resample_poly``). Linear interpolation at the recorded rate alone is a filter
+    whose gain depends on where a grid point falls between two samples (1 on a sample, cos(pi·f/fs) half
+    way); as the speed varies that position sweeps, so a line near fs/3 (a polygon's 94 Hz at 256 Hz) was
+    amplitude-modulated into a plateau +-0.7 orders wide only 24 dB under it: a strong line's prominence
+    over its neighbourhood saturated there (a polygon on a bogie frame fitted at 1/50 of its amplitude).
+    Upsampled 8 x the gain varies by < 0.3 % up to 0.45·fs."""
     x = rec.chainage_m
     circ = 2 * np.pi * wheel_radius_m
     ds = rec.mean_speed_mps / rec.fs_hz
     grid = np.arange(x[0], x[-1], ds)
     per_rev = circ / ds
     nper = int(min(rev_per_seg * per_rev, len(grid) // 2))
+    n_up = len(x) * ORDER_UPSAMPLE
+    x_up = np.interp(np.arange(n_up) / ORDER_UPSAMPLE, np.arange(len(x)), x)
     out = {}
     o = np.zeros(0)
     for p in rec.positions:
-        a = np.column_stack([np.interp(grid, x, rec.acc[p][:, k]) for k in range(3)])
+        up = signal.resample_poly(rec.acc[p] - rec.acc[p].mean(axis=0), ORDER_UPSAMPLE, 1, axis=0)
+        a = np.column_stack([np.interp(grid, x_up, up[:, k]) for k in range(3)])
         o, pp = signal.welch(a, per_rev, nperseg=nper, axis=0, detrend="constant")
         out[p] = pp
     return OrderSpectrum(o, out)
