@@ -127,3 +127,21 @@ def test_order_tracking_keeps_a_strong_high_line_sharp() -> None:
     assert 7 * v.max() / (2 * np.pi * r0) < 0.45 * fs
     os_ = order_spectrum(rec, r0)
     assert line_prominence_db(os_, 7, "bogie_rear", half_width=0.06) > 50.0
+
+
+def test_recorded_positions_the_scenario_lacks_are_left_out_and_said() -> None:
+    """A recording with bogie-frame IMUs against a scenario with floor sensors only: the diagnosis runs on
+    the positions both have and the verdict and gap.json name the ones left out."""
+    from comfort_nodes.diagnosis import benchmark as bm
+    from comfort_nodes.diagnosis.diagnose import diagnose
+    from comfort_nodes.diagnosis.report import verdict
+
+    case = bm.make_case(3, 24680, frame_sensors=True)  # dev seed: a bending mode missing
+    meas = bm._run(case.truth, case.speed_mps, 400.0, case.offset_m, 30.0, 1, "measured")
+    user = case.user.copy()
+    user.frame_sensors = False
+    d = diagnose(meas, SurrogateBackend(user))
+    assert d.unsimulated == list(FRAME_POSITIONS)
+    assert not set(d.bands.level_db) & set(FRAME_POSITIONS)
+    assert d.ranking[0] == "flexible_modes"
+    assert "/imu/bogie_front, /imu/bogie_rear" in verdict(d)

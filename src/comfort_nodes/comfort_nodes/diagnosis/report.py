@@ -5,7 +5,7 @@ figures, and the held-out check.
 
 gap.json, schema ``comfort-gap/1``:
 - ``schema``, ``created_utc``, ``backend`` (simulator driven), ``measured`` {name, duration_s, fs_hz,
-  mean_speed_mps, positions};
+  mean_speed_mps, positions, unsimulated (recorded positions the scenario does not simulate, left out)};
 - ``verdict`` (the paragraph), ``identified`` (effect keys named, best first);
 - ``alignment`` {offset_m (add to the measured chainage), peak_correlation, sharpness, quality};
 - ``gap``: ``measures_before`` {band_db, rms_rel_err, nmv_diff, cc_corr}; ``bands`` {fc_hz,
@@ -39,7 +39,7 @@ import numpy as np
 
 from .diagnose import CandidateResult, Diagnosis
 from .localise import chainage_figure, heatmap_figure, spectra, spectra_figure
-from .recording import AXES
+from .recording import AXES, FRAME_POSITIONS
 from .signatures import speed_signature_figure
 
 SCHEMA = "comfort-gap/1"
@@ -58,10 +58,11 @@ def _fmt_params(p: dict) -> str:
 
 
 def where_text(d: Diagnosis) -> str:
-    """Where the gap lies: the position/axis whose weighted RMS differs most, and the bands (over all
-    positions and axes) with the largest level difference."""
+    """Where the gap lies: the car-body floor position/axis whose weighted RMS differs most, and the bands
+    (over all positions, bogie frames too, and axes) with the largest level difference."""
     g = d.bands
-    pos, k = max(((p, k) for p in g.level_db for k in range(3)),
+    floor = [p for p in g.level_db if p not in FRAME_POSITIONS] or list(g.level_db)  # comfort: the car-body floor
+    pos, k = max(((p, k) for p in floor for k in range(3)),
                  key=lambda pk: abs(g.weighted_rms_sim[pk[0]][pk[1]] / max(g.weighted_rms_meas[pk[0]][pk[1]], 1e-12) - 1))
     rm, rs = g.weighted_rms_meas[pos][k], g.weighted_rms_sim[pos][k]
     lev = np.mean([np.abs(g.level_db[p]) for p in g.level_db], axis=0)  # (nb, 3)
@@ -110,6 +111,9 @@ def verdict(d: Diagnosis) -> str:
         parts.append(f"Ranked second: {runner.title} (score {runner.score:.2f} against {best.score:.2f}){reason}.")
     if d.alignment.quality != "good":
         parts.append(f"Caution: the alignment is {d.alignment.quality} (peak correlation {d.alignment.peak_correlation:.2f}).")
+    if d.unsimulated:
+        parts.append("Recorded but not in the user's scenario, so left out: " + ", ".join(f"/imu/{p}" for p in d.unsimulated)
+                     + " (add them to its sensor positions to use them).")
     return " ".join(parts)
 
 
@@ -162,7 +166,7 @@ def write_report(d: Diagnosis, out: str | Path) -> dict:
         "n_simulations": d.n_sims,
         "measured": {"name": d.measured.name, "duration_s": float(d.measured.t_s[-1] - d.measured.t_s[0]),
                      "fs_hz": d.measured.fs_hz, "mean_speed_mps": d.measured.mean_speed_mps,
-                     "positions": d.measured.positions},
+                     "positions": d.measured.positions, "unsimulated": list(d.unsimulated)},
         "verdict": text,
         "identified": d.identified,
         "alignment": d.alignment.to_dict(),
