@@ -16,7 +16,7 @@ import numpy as np
 from .align import Alignment, find_offset
 from .backend import Backend
 from .candidates import BY_KEY, LIBRARY, Context, bending_shift
-from .fit import LineObjective
+from .fit import LineObjective, search_log
 from .holdout import CheckRun, held_out, prepare_check, split_mask
 from .localise import BandGap, EventGap, SectionGap, band_gap, event_gap, section_gap, spectra
 from .recording import Recording
@@ -263,7 +263,33 @@ FAMILY_KC_TOLERANCE = 0.35  # k and c scaled alike within ±35 % (the pair rule'
 NO_BENDING_PRIOR = 0.65  # payload-like and no bending peak to decide by: the 1-parameter explanation
 
 
-def rigid_family(ctx: Context, k_scale: float, c_scale: float, bending_informative: bool) -> dict:
+REACTION_DB = 0.15  # dB of fit distance: the scale of the bogie-reaction vote (payload's fit against the payload-like suspension's)
+
+
+def bogie_reaction_db(ctx: Context, payload_distance_db: float, mass_scale: float) -> float:
+    """Distance (dB) left by the best payload-like suspension (k and c scaled alike, one parameter as the
+    payload has) minus the payload fit's: > 0 speaks for the payload.
+
+    The equivalence of :func:`rigid_family` is exact for a car body on fixed ground only. On bogies it is
+    not: with a mass M the secondary suspension pushes on the bogie frames M times harder than with k and
+    c scaled by 1/M, so the bogies, and through them the car body, respond differently around the bogie
+    modes (reference model, rigid car body, M = 2.3 against k = c x0.43: 1-2.5 dB at 1-8 Hz vertical and
+    10-12 Hz lateral, on the floor and the frames). Fitted with one parameter each, the two explanations
+    are compared on equal terms (the 2-parameter suspension fit would win by its extra freedom). The vote is
+    weak: noise-free, a payload x1.8 run is fitted 0.15 dB better by the payload, a k = c x0.55 run 0.16 dB
+    better by the suspension (tests/test_gap_family_reaction.py), against the benchmark's +-15 % model-form
+    noise; it only replaces a fixed prior."""
+    s0 = 1.0 / max(float(mass_scale), 1e-3)
+
+    def d(x: float) -> float:
+        return ctx.obj(ctx.simulate({"suspension": {"k_scale": x, "c_scale": x}}))
+
+    _, ds = search_log(d, 0.7 * s0, 1.4 * s0, 3)
+    return float(ds - payload_distance_db)
+
+
+def rigid_family(ctx: Context, k_scale: float, c_scale: float, bending_informative: bool,
+                 reaction_db: float | None = None) -> dict:
     """Payload against secondary suspension, by the physics of the car body's rigid modes.
 
     For the rigid car body m·z'' + c·(z' - u') + k·(z - u) = 0 a mass m·M is exactly a suspension with
@@ -277,10 +303,15 @@ def rigid_family(ctx: Context, k_scale: float, c_scale: float, bending_informati
     (The 1-D payload fit itself is not the judge: it moves the bending mode too, so a ±15 % error of the
     model's bending frequency pulls its mass away from the rigid modes' one.)
 
+    With no bending mode to compare with, the bogie reaction (session 12, :func:`bogie_reaction_db`,
+    ``reaction_db``) votes instead of NO_BENDING_PRIOR: r = sig(reaction_db / REACTION_DB). (With a
+    bending mode in the model the payload fit also moves it, so reaction_db would count the bending's
+    evidence a second time; the callers do not measure it then.)
+
     Returns the weight of payload ``w`` (0..1) and the evidence: ``equivalent`` (k ≈ c), ``mass_eq``,
     ``bend`` (measured log-shift of the bending peak), ``predicted`` (-0.5·log M_eq) and ``b`` (the
     bending's vote; NO_BENDING_PRIOR when the user's model has no bending mode of its own to compare
-    with, e.g. when the mode was just fitted).
+    with, e.g. when the mode was just fitted), ``r`` (the reaction's vote, nan when not used) and ``vote``.
     """
     k, c = max(float(k_scale), 1e-3), max(float(c_scale), 1e-3)
     equiv = _sig((np.log1p(FAMILY_KC_TOLERANCE) - abs(float(np.log(c / k)))) / 0.06)
@@ -288,13 +319,21 @@ def rigid_family(ctx: Context, k_scale: float, c_scale: float, bending_informati
     pred = float(-0.5 * np.log(m_eq))
     bend = float("nan")
     b = NO_BENDING_PRIOR
+    voted = False
     if bending_informative:
         bend = bending_shift(ctx)
         if np.isfinite(bend):
             b = _sig((abs(bend) - abs(bend - pred)) / 0.04)
-    w = float(equiv * b)
+            voted = True
+    vote = b
+    r = float("nan")
+    if not voted and reaction_db is not None and np.isfinite(reaction_db):
+        r = _sig(reaction_db / REACTION_DB)
+        vote = r
+    w = float(equiv * vote)
     return {"w_payload": w, "equivalent": float(equiv), "mass_eq": m_eq, "bend": bend, "predicted": pred,
-            "b": float(b), "factor_payload": 0.25 + 0.75 * w, "factor_suspension": 0.25 + 0.75 * (1 - w)}
+            "b": float(b), "reaction_db": reaction_db, "r": r, "vote": float(vote),
+            "factor_payload": 0.25 + 0.75 * w, "factor_suspension": 0.25 + 0.75 * (1 - w)}
 
 
 def _sig(x: float) -> float:
@@ -412,8 +451,12 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
         fam_red = 0.0
         if "suspension" in fam:  # the same physics given the best effect (bending uninformative when the mode was fitted)
             sp = fam["suspension"][0].params
+            informative2 = mode_hz is not None and best.key != "flexible_modes"
+            reaction2 = (bogie_reaction_db(ctx2, fam["payload"][0].distance_db,
+                                           float(fam["payload"][0].params.get("mass_scale", 1.0)))
+                         if not informative2 and "payload" in fam and fam["payload"][0].params else None)
             family2 = rigid_family(ctx2, float(sp.get("k_scale", 1.0)), float(sp.get("c_scale", 1.0)),
-                                   mode_hz is not None and best.key != "flexible_modes")
+                                   informative2, reaction2)
             fac2 = {"payload": family2["factor_payload"], "suspension": family2["factor_suspension"]}
             fam_red = max(v[1] for v in fam.values())
             if len(fam) == 2:
@@ -566,8 +609,10 @@ def _apply_family(ctx: Context, by_key: dict[str, CandidateResult], bending_info
     p, s = by_key.get("payload"), by_key.get("suspension")
     if p is None or s is None or not p.params or not s.params:
         return {}
+    reaction = (None if bending_informative
+                else bogie_reaction_db(ctx, p.fit_distance_after_db, float(p.params.get("mass_scale", 1.0))))
     fam = rigid_family(ctx, float(s.params.get("k_scale", 1.0)), float(s.params.get("c_scale", 1.0)),
-                       bending_informative)
+                       bending_informative, reaction)
     top = max(p.score, s.score)  # one rigid-mode gap, two explanations: the physics shares the family's score
     fp, fs = family_order(fam["factor_payload"], fam["factor_suspension"], p.fit_reduction, s.fit_reduction)
     fam["order_by_fit"] = bool((fp, fs) != (fam["factor_payload"], fam["factor_suspension"]))
