@@ -372,7 +372,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
     unsimulated = [p for p in meas.positions if p not in base.acc]
     if unsimulated:  # e.g. bogie-frame IMUs recorded, the user's scenario has floor sensors only
         say(f"not in the user's scenario, left out: /imu/{', /imu/'.join(unsimulated)}")
-        meas = meas.with_acc({p: a for p, a in meas.acc.items() if p in base.acc})
+        meas = meas.only(base.acc)
     al = find_offset(meas, base, max_lag_m)
     if abs(al.offset_m) > 0.5:
         x0 += al.offset_m

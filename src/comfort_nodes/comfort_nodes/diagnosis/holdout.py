@@ -47,8 +47,7 @@ class CheckRun:
 def prepare_check(backend: Backend, rec: Recording, max_lag_m: float = 100.0) -> CheckRun:
     x0 = float(rec.chainage_m[0])
     base = backend.simulate({}, rec.t_s, rec.speed_mps, x0)
-    if any(p not in base.acc for p in rec.acc):  # positions the user's scenario does not simulate (as diagnose())
-        rec = rec.with_acc({p: a for p, a in rec.acc.items() if p in base.acc})
+    rec = rec.only(base.acc)  # positions the user's scenario does not simulate are left out (as in diagnose())
     al = find_offset(rec, base, max_lag_m)
     if abs(al.offset_m) > 0.5:
         x0 = x0 + al.offset_m

@@ -7,7 +7,7 @@ diagnosis removes the mean), the speed and the chainage, all on one uniform time
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -64,6 +64,11 @@ class Recording:
         """Samples where ``mask`` is true (a contiguous chainage or time window)."""
         return Recording(self.t_s[mask], self.speed_mps[mask], self.chainage_m[mask],
                          {p: a[mask] for p, a in self.acc.items()}, name or self.name, dict(self.meta))
+
+    def only(self, positions: Iterable[str]) -> Recording:
+        """The same run with the IMU positions in ``positions`` only (e.g. those a simulation also has)."""
+        keep = set(positions)
+        return self.with_acc({p: a for p, a in self.acc.items() if p in keep})
 
     def with_acc(self, acc: Mapping[str, np.ndarray], name: str | None = None) -> Recording:
         return Recording(self.t_s, self.speed_mps, self.chainage_m, dict(acc), name or self.name, dict(self.meta))
