@@ -2,7 +2,9 @@
 against a simulation that used 35 m filtered geometry and round wheels; the report must name both
 effects and show the shrink).
 
-The 'recording' is made with track_sim (seed 000 high-speed preset) and written as a rosbag2 MCAP bag
+The 'recording' is made with track_sim (seed 000 high-speed preset; five car-body floor IMUs and one on
+each bogie frame, as a test vehicle carries them: the frames are where the polygon's line stands out, one
+suspension stage from the wheelsets) and written as a rosbag2 MCAP bag
 (/imu/<position> sensor_msgs/Imu, /train/odom nav_msgs/Odometry) through ``rosbags``; a second run at
 another speed is the --check recording. The diagnosis then reads the bags back like any recording.
 """
@@ -75,7 +77,7 @@ irregularity: {family: german_low, lambda_min_m: 1.0, lambda_max_m: 150.0}
 geometry_filter_m: 35.0
 wheels: []
 sensors:
-  positions: [front_bogie, front_5m, centre, rear_5m, rear_bogie]
+  positions: [front_bogie, front_5m, centre, rear_5m, rear_bogie, bogie_front, bogie_rear]
   imu: {fs_hz: 256, acc_noise_density_mps2_rthz: 0.0003}
 solver: {kind: frequency}
 """

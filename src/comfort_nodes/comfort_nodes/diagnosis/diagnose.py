@@ -411,8 +411,10 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
                                        fr.sim))
     credit = line_credit(ctx.lines, {r.key: r.fit_reduction for r in results},
                          {r.key: r.sim for r in results if r.sim is not None and r.params})
+    line_credited: set[str] = set()
     for r in results:
         if credit[r.key] != r.fit_reduction:
+            line_credited.add(r.key)
             r.evidence_for.append(f"wheel-order lines: credited {100 * credit[r.key]:.0f} % of the line mismatch no "
                                   f"other candidate explains (band levels: {100 * r.fit_reduction:.0f} %)")
             r.fit_reduction = credit[r.key]
@@ -499,7 +501,8 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
         after: dict = dict(gap_measures(meas, r.sim))
         after["reduction"] = reduction(before, after)
         r.measures_after = after
-        r.held_out = held_out(backend, edits, meas, base, hold_mask, r.sim, r.fit_reduction, check_runs)
+        r.held_out = held_out(backend, edits, meas, base, hold_mask, r.sim, r.fit_reduction, check_runs,
+                              backend.wheel_radius_m if r.key in line_credited else None)
     pair, rule = combo, {}
     if pair is not None:
         rule = pair_evidence(results[0], pair, pair_red2, noise_floor_density(ctx), pair_tolerance,

@@ -50,6 +50,14 @@ class Objective:
         return spectra(sim.select(self.mask))
 
 
+def max_wheel_order(fs_hz: float, speed_mps: float, wheel_radius_m: float) -> int:
+    """Highest wheel order whose line falls in the analysed bands: up to the upper edge of the 100 Hz
+    one-third-octave band (112 Hz, the fit objective's top band) or 0.45·fs (f = N·v/(2·pi·r), seed 004
+    eq. 3.16-3.17)."""
+    f_top = min(100.0 * 2 ** (1 / 6), 0.45 * fs_hz)
+    return int(min(20, f_top * 2 * np.pi * wheel_radius_m / max(speed_mps, 0.1)))
+
+
 LINE_MIN_DB = 6.0  # a measured line must stand out 6 dB more than in the model (the polygon signature's threshold)
 LINE_HALF_WIDTH = 0.06  # orders: the Hann main lobe (±2 bins of 1/48 order) of the 48-revolution order segments
 
@@ -109,6 +117,15 @@ class LineObjective:
     def reduction(self, sim: Recording) -> float:
         """1 - distance(sim) / distance(baseline)."""
         return float(1 - self(sim) / self.d0) if self.d0 > 0 else 0.0
+
+    @classmethod
+    def on(cls, meas: Recording, base: Recording, mask: np.ndarray, wheel_radius_m: float) -> LineObjective:
+        """The objective of ``base`` against ``meas`` on the samples of ``mask``, every position, orders up to
+        :func:`max_wheel_order` at the part's mean speed."""
+        mp, bp = meas.select(mask), base.select(mask)
+        return cls(order_spectrum(mp, wheel_radius_m), order_spectrum(bp, wheel_radius_m), mask,
+                   [p for p in mp.acc if p in bp.acc], max_wheel_order(meas.fs_hz, mp.mean_speed_mps, wheel_radius_m),
+                   wheel_radius_m)
 
     def fit_additive(self, unit: Recording) -> float:
         """alpha >= 0 of an effect whose line power adds as alpha·(unit - baseline) (uncorrelated powers add),

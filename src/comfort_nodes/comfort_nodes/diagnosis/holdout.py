@@ -14,7 +14,7 @@ import numpy as np
 
 from .align import Alignment, find_offset
 from .backend import Backend
-from .fit import apply_sensor_edits
+from .fit import LineObjective, apply_sensor_edits
 from .recording import Recording
 from .shrink import gap_measures, reduction
 
@@ -56,18 +56,35 @@ def prepare_check(backend: Backend, rec: Recording, max_lag_m: float = 100.0) ->
 
 
 def held_out(backend: Backend, edits: dict, meas: Recording, base: Recording, holdout_mask: np.ndarray,
-             sim_full: Recording, fit_reduction: float, checks: list[CheckRun]) -> dict:
-    """Shrink of ``edits`` on the held-out part of the main run and on every check run."""
+             sim_full: Recording, fit_reduction: float, checks: list[CheckRun],
+             lines_wheel_radius_m: float | None = None) -> dict:
+    """Shrink of ``edits`` on the held-out part of the main run and on every check run.
+
+    Overfitted: the fit's shrink does not carry over (held-out mean under 30 % of it, or negative on some
+    part), judged on the measure the fit was credited with. For a wheel defect credited with the
+    wheel-order line distance (``lines_wheel_radius_m`` given: ``diagnose.line_credit``) that is, on each
+    part, the larger of the band-level and the line-distance shrink (:meth:`fit.LineObjective.on`, the
+    part's own baseline; a part with no line the model lacks counts its band shrink): a polygon is one
+    line in one of ~25 bands, its band shrink is ~0 wherever it is fitted."""
     before = gap_measures(meas, base, holdout_mask)
     after = gap_measures(meas, sim_full, holdout_mask)
     parts: list[dict] = [{"part": "main run, held-out chainage", "speed_mps": float(meas.speed_mps[holdout_mask].mean()),
               "before": before, "after": after, "reduction": reduction(before, after)}]
+    runs = [(meas, base, sim_full, holdout_mask)]
     for c in checks:
         s = simulate_edits(backend, edits, c.rec, c.x0_m)
         a = gap_measures(c.rec, s)
         parts.append({"part": f"check {c.rec.name}", "speed_mps": c.rec.mean_speed_mps, "before": c.before,
                       "after": a, "reduction": reduction(c.before, a)})
+        runs.append((c.rec, c.base, s, np.ones(len(c.rec.t_s), bool)))
     red = [p["reduction"]["band_db"] for p in parts]
+    out: dict = {"parts": parts, "mean_reduction_band_db": float(np.mean(red))}
+    if lines_wheel_radius_m is not None:
+        for p, (m, b, s, mask) in zip(parts, runs, strict=True):
+            lo = LineObjective.on(m, b, mask, lines_wheel_radius_m)
+            p["reduction"]["lines"] = lo.reduction(s) if lo.seen else None
+        red = [max(r, p["reduction"]["lines"] or r) for r, p in zip(red, parts, strict=True)]
+        out["mean_reduction_credited"] = float(np.mean(red))
     mean_red = float(np.mean(red))
-    overfitted = bool(fit_reduction > 0.1 and (mean_red < 0.3 * fit_reduction or min(red) < 0.0))
-    return {"parts": parts, "mean_reduction_band_db": mean_red, "overfitted": overfitted}
+    out["overfitted"] = bool(fit_reduction > 0.1 and (mean_red < 0.3 * fit_reduction or min(red) < 0.0))
+    return out

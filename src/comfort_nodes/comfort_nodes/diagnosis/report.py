@@ -17,8 +17,9 @@ gap.json, schema ``comfort-gap/1``:
   family's alternative, the pair tried, or the conditional order given the best; see ``Diagnosis.ranking``);
 - ``candidates``: list in that ranking of {rank, key, title, kind, score, signature_score, evidence_for,
   evidence_against, params (SI units), fit_distance_before_db, fit_distance_after_db, fit_reduction,
-  measures_after {…, reduction {…}}, held_out {parts [{part, speed_mps, before, after, reduction}],
-  mean_reduction_band_db, overfitted}};
+  measures_after {…, reduction {…}}, held_out {parts [{part, speed_mps, before, after, reduction {…, lines}}],
+  mean_reduction_band_db, mean_reduction_credited, overfitted}} (``lines`` and ``mean_reduction_credited``
+  only for a wheel defect credited with the wheel-order line distance: the overfit test is on that measure);
 - ``combination``: the same fields for the best pair when it is named, or null;
 - ``pair_rule``: the evidence for naming the best pair tried (empty when none was tried): {second,
   fit_shrink, held_out [{part, best_db, pair_db, shrink}], held_out_min_shrink, scale_change (|log| of the
@@ -86,7 +87,8 @@ def verdict(d: Diagnosis) -> str:
                          "recalibrations within it): " + ", ".join(f"{r.title} ({_fmt_params(r.params)})" for r in leads) + ".")
         return " ".join(parts)
     best = d.candidates[0]
-    parts.append(f"Most likely cause: {best.title} ({_fmt_params(best.params)}); simulated with it, the band-level "
+    measure = "wheel-order line" if "mean_reduction_credited" in (best.held_out or {}) else "band-level"
+    parts.append(f"Most likely cause: {best.title} ({_fmt_params(best.params)}); simulated with it, the {measure} "
                  f"distance where fitted falls by {100 * best.fit_reduction:.0f} %" + _held(best) + ".")
     if d.combination is not None:
         c = d.combination
@@ -128,7 +130,11 @@ def _held(r: CandidateResult) -> str:
     h = r.held_out
     if not h:
         return ""
-    s = f" and by {100 * h['mean_reduction_band_db']:.0f} % on the data not used for fitting"
+    if "mean_reduction_credited" in h:  # a wheel defect credited with the wheel-order lines (holdout.held_out)
+        s = (f" and by {100 * h['mean_reduction_credited']:.0f} % on the data not used for fitting (band levels: "
+             f"{100 * h['mean_reduction_band_db']:.0f} %)")
+    else:
+        s = f" and by {100 * h['mean_reduction_band_db']:.0f} % on the data not used for fitting"
     return s + (" (overfitted: the shrink does not carry over)" if h.get("overfitted") else "")
 
 
@@ -209,7 +215,9 @@ def _html(doc: dict, figs: dict) -> str:
                 e(_fmt_params(c["params"])), f"{c['fit_distance_before_db']:.2f} → {c['fit_distance_after_db']:.2f}",
                 f"{100 * c['fit_reduction']:.0f} %",
                 f"{100 * red['rms_rel_err']:.0f} % / {100 * red['nmv_diff']:.0f} % / {red['cc_corr']:+.2f}" if red else "",
-                (f"{100 * ho['mean_reduction_band_db']:.0f} %" + (" <b>overfitted</b>" if ho.get("overfitted") else ""))
+                (f"{100 * ho['mean_reduction_band_db']:.0f} %"
+                 + (f" (lines: {100 * ho['mean_reduction_credited']:.0f} %)" if "mean_reduction_credited" in ho else "")
+                 + (" <b>overfitted</b>" if ho.get("overfitted") else ""))
                 if ho else "",
                 "<br>".join("+ " + e(s) for s in c["evidence_for"]) + "<br>" + "<br>".join("− " + e(s) for s in c["evidence_against"]),
             )) + "</tr>")
