@@ -14,7 +14,7 @@ import numpy as np
 from scipy import ndimage, signal, stats
 
 from .backend import Backend
-from .fit import G, LineObjective, Objective, apply_sensor_edits, fit_additive, search_log
+from .fit import G, LineObjective, Objective, apply_sensor_edits, fit_additive, max_wheel_order, search_log
 from .localise import Spectra, spectra
 from .recording import FRAME_POSITIONS, Recording
 from .signatures import (
@@ -127,10 +127,8 @@ class Context:
 
     @property
     def max_order(self) -> int:
-        """Highest wheel order whose line falls in the analysed bands: up to the upper edge of the 100 Hz
-        one-third-octave band (112 Hz, the fit objective's top band) or 0.45·fs."""
-        f_top = min(100.0 * 2 ** (1 / 6), 0.45 * self.meas.fs_hz)
-        return int(min(20, f_top * 2 * np.pi * self.r_wheel / max(self.v, 0.1)))
+        """Highest wheel order in the analysed bands at the fitting part's mean speed (:func:`max_wheel_order`)."""
+        return max_wheel_order(self.meas.fs_hz, self.v, self.r_wheel)
 
 
 class Candidate:
@@ -448,14 +446,18 @@ class TrackStiffness(Candidate):
 
 class SensorHighpass(Candidate):
     key, title, kind = "sensor_highpass", "sensor: piezo-electric high-pass (no DC)", "sensor"
+    JOINT_GAIN = 0.1  # the joint fit with the long waves must leave 10 % of the gap less than the corner alone
+    DC_CREDIT = 0.9  # share of the gap credited for explaining the lost DC (SensorMisalignment's for its leak)
 
     def evidence(self, ctx: Context) -> Evidence:
         mz_m = float(np.mean([np.mean(ctx.mf.acc[p][:, 2]) for p in ctx.positions]))
         mz_s = float(np.mean([np.mean(ctx.bf.acc[p][:, 2]) for p in ctx.positions]))
         low = ctx.band_mean(0.2, 0.8, (0, 1, 2))
         dc_lost = abs(mz_m) < 0.3 * G and abs(mz_s) > 0.7 * G
-        ev = Evidence(0.0)
-        ev.score = (0.9 if dc_lost else 0.1) * _sig((-float(np.mean(low)) - 1.0) / 1.0) + (0.1 if dc_lost else 0.0)
+        ev = Evidence(0.0, init={"dc_lost": dc_lost})
+        # the lost DC alone is decisive (nothing else removes gravity from z); the 0.2-0.8 Hz deficit may be
+        # filled by what the model lacks as well (missing long waves: ``_fit_with_long_waves``)
+        ev.score = (0.4 if dc_lost else 0.1) * _sig((-float(np.mean(low)) - 1.0) / 1.0) + (0.6 if dc_lost else 0.0)
         (ev.for_ if dc_lost else ev.against).append(f"mean vertical reading: measured {mz_m:.2f}, simulated {mz_s:.2f} m/s²")
         (ev.for_ if np.mean(low) < -1 else ev.against).append(f"0.2-0.8 Hz: {np.mean(low):+.1f} dB on all axes and positions")
         return ev
@@ -468,7 +470,51 @@ class SensorHighpass(Candidate):
             return ctx.obj(sims[fc])
 
         fc, dist = search_log(d, 0.05, 5.0, 8)
-        return FitResult(self.key, {"fc_hz": fc}, dist, sims.get(fc) or ctx.simulate({self.key: {"fc_hz": fc}}), 0)
+        fr = FitResult(self.key, {"fc_hz": fc}, dist, sims.get(fc) or ctx.simulate({self.key: {"fc_hz": fc}}), 0)
+        if not ev.init.get("dc_lost"):
+            return fr
+        if ctx.backend.supports(LongWavelength.key) and LongWavelength.key not in ctx.base_edits:
+            fr = self._fit_with_long_waves(ctx, ev, fr)
+        # the lost DC is the high-pass's own part of the gap (the band objective starts at 0.3 Hz): count how
+        # much of it is explained, as the misalignment counts its gravity leak (0.9: the DC alone is one number)
+        before = np.mean([np.mean(ctx.mf.acc[p][:, 2]) - np.mean(ctx.bf.acc[p][:, 2]) for p in ctx.positions])
+        after = np.mean([np.mean(ctx.mf.acc[p][:, 2]) - np.mean(fr.sim.select(ctx.fit_mask).acc[p][:, 2])
+                         for p in ctx.positions])
+        spectral = fr.reduction if fr.reduction is not None else ((ctx.d0 - fr.distance_db) / ctx.d0 if ctx.d0 > 0 else 0.0)
+        fr.reduction = float(max(spectral, self.DC_CREDIT * (1 - abs(after) / max(abs(before), 1e-12))))
+        return fr
+
+    def _fit_with_long_waves(self, ctx: Context, ev: Evidence, alone: FitResult) -> FitResult:
+        """The corner fitted jointly with the level of the long waves (issue 7, session 13).
+
+        A piezo high-pass removes the 0.2-2 Hz band that missing long waves (geometry filtered at 35 m)
+        add: together they can leave that band where the model has it, so the corner fitted alone falls
+        to the bottom of its range and neither effect shows. With the DC lost the high-pass is certain;
+        the corner is then the one that fits best when the long-wave level is free (powers add:
+        ``fit_additive`` on the high-passed unit run). The candidate keeps only the corner (the long
+        waves are a candidate of their own, fitted given the high-pass in the conditional stage); its
+        shrink is the joint one when the long waves are needed, i.e. when the joint fit leaves clearly
+        less than the corner alone (``JOINT_GAIN``)."""
+        unit = {LongWavelength.key: {"level": 1.0, "cutoff_m": 35.0}}
+        fits: dict[float, tuple[float, float]] = {}
+
+        def d(fc: float) -> float:
+            hp = {self.key: {"fc_hz": fc}}
+            p0 = ctx.obj.powers(ctx.simulate(hp))
+            p1 = np.maximum(ctx.obj.powers(ctx.simulate({**hp, **unit})) - p0, 0.0)
+            fits[fc] = fit_additive(ctx.obj.pm, p0, p1)
+            return fits[fc][1]
+
+        fc, dist = search_log(d, 0.05, 5.0, 8)
+        alpha = fits[fc][0] if fc in fits else 0.0
+        if alpha <= 0 or dist > alone.distance_db - self.JOINT_GAIN * ctx.d0:
+            return alone
+        sim = ctx.simulate({self.key: {"fc_hz": fc}})
+        ev.for_.append(f"the DC is lost, so the high-pass is certain: fitted with the long-wave level free, the corner is "
+                       f"{fc:.2f} Hz (alone {alone.params['fc_hz']:.2f} Hz) and the two together leave "
+                       f"{dist:.2f} dB of {ctx.d0:.2f} dB (the corner alone {alone.distance_db:.2f} dB)")
+        return FitResult(self.key, {"fc_hz": fc}, ctx.obj(sim), sim, 0,
+                         reduction=(ctx.d0 - dist) / ctx.d0 if ctx.d0 > 0 else 0.0)
 
 
 class SensorNoise(Candidate):
