@@ -29,7 +29,7 @@ from comfort_nodes.diagnosis.diagnose import diagnose  # noqa: E402
 
 # case name -> (effects hidden in the 'measured' run, what the user's scenario lacks)
 CASES = ("long_wavelength", "wheel_polygon", "flexible_modes", "long_wavelength+wheel_polygon",
-         "flexible_modes+wheel_polygon")
+         "flexible_modes+wheel_polygon", "long_wavelength+sensor_highpass")
 
 
 @dataclass
@@ -61,6 +61,10 @@ def make_case(name: str, seed: int) -> tuple[im.BeamScenario, im.BeamScenario, l
                                "phase": float(rng.uniform(0, 6.28))}]
         elif key == "flexible_modes":
             user.flexible = False  # the user's car body is rigid; the truth bends
+        elif key == "sensor_highpass":
+            # a 1st-order RC piezo (the diagnosis' model of it is a 2nd-order Butterworth: a model-form error);
+            # above the long waves' band edge v/35 m (0.7-1.1 Hz here), where the two can be told apart
+            truth.piezo_hz = float(rng.uniform(1.2, 2.0))
         else:
             raise KeyError(key)
     return truth, user, hidden

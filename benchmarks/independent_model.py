@@ -93,6 +93,7 @@ class BeamScenario:
     polygons: list = field(default_factory=list)  # {"wheelset", "order", "amplitude_m", "phase"}
     noise_mps2_rthz: float = 3e-4
     fs_hz: float = 256.0
+    piezo_hz: float = 0.0  # piezo-electric accelerometer: 1st-order RC high-pass at this corner, 0 = DC-coupled
 
     def copy(self) -> BeamScenario:
         return copy.deepcopy(self)
@@ -299,12 +300,17 @@ def simulate(scn: BeamScenario, t_s: np.ndarray, speed_mps: np.ndarray, x0_m: fl
         start = lead // 2
         return sig[start:start + n_out]
 
+    g = G
+    if scn.piezo_hz > 0:  # H = jf/fc / (1 + jf/fc) on the spectra: no DC, so no gravity either
+        h = 1j * w / (2 * np.pi * scn.piezo_hz)
+        h = (h / (1 + h))[:, None]
+        az_f, ay_f, g = az_f * h, ay_f * h, 0.0
     az, ay = out(az_f), out(ay_f)
     rng = np.random.default_rng(noise_seed)
     sd = scn.noise_mps2_rthz * np.sqrt(fs_out / 2)
     acc = {}
     for j, pos in enumerate(SENSORS):
-        a = np.stack([np.zeros(n_out), ay[:, j], az[:, j] + G], axis=1)
+        a = np.stack([np.zeros(n_out), ay[:, j], az[:, j] + g], axis=1)
         acc[pos] = a + rng.normal(0, sd, a.shape)
     chain = s[lead::2][:n_out]
     return Recording(np.asarray(t_s, float), v_out.copy(), chain.copy(), acc, name, {"model": "independent-beam"})

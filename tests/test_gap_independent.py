@@ -46,7 +46,8 @@ def test_polygon_line_at_its_wheel_order() -> None:
     assert abs(f[band][np.argmax(p[band])] - f_poly) < 0.3
 
 
-@pytest.mark.parametrize("case", ["long_wavelength+wheel_polygon", "flexible_modes"])
+@pytest.mark.parametrize("case", ["long_wavelength+wheel_polygon", "flexible_modes",
+                                  "long_wavelength+sensor_highpass"])  # a 1st-order RC piezo: not the diagnosis' form
 def test_diagnosis_names_the_withheld_effects(case: str) -> None:
     r = gi.run_case(case, seed=0)
     assert r.top2, (r.ranking, r.identified)
@@ -54,3 +55,22 @@ def test_diagnosis_names_the_withheld_effects(case: str) -> None:
     if "wheel_polygon" in r.hidden:
         truth, _, _ = gi.make_case(case, 0)
         assert r.params["wheel_polygon"]["order"] == truth.polygons[0]["order"]
+
+
+def test_piezo_is_a_first_order_rc_high_pass() -> None:
+    """The independent model's piezo: |H|² = (f/fc)² / (1 + (f/fc)²) (1st-order RC), and no gravity. H is
+    estimated from the two runs (same track, same noise) by the H1 estimator, cross-spectrum over auto-spectrum."""
+    from scipy import signal
+
+    scn = im.BeamScenario(track_seed=3, route_length_m=1500.0)
+    piezo = scn.copy()
+    piezo.piezo_hz = 1.5
+    t = np.arange(0, 30, 1 / scn.fs_hz)
+    v = np.full_like(t, 30.0)
+    a, b = (im.simulate(s, t, v, 300.0).acc["centre"][:, 2] for s in (scn, piezo))
+    assert abs(np.mean(b)) < 0.01 < 9.0 < np.mean(a)
+    f, paa = signal.csd(a - a.mean(), a - a.mean(), scn.fs_hz, nperseg=4096)
+    _, pab = signal.csd(a - a.mean(), b, scn.fs_hz, nperseg=4096)
+    sel = (f > 0.7) & (f < 3.0)
+    r = (f[sel] / 1.5) ** 2
+    assert np.allclose(np.abs(pab[sel] / paa[sel]) ** 2, r / (1 + r), rtol=0.1)

@@ -208,7 +208,8 @@ def apply_sensor_edits(rec: Recording, edits: dict) -> Recording:
     if "sensor_misalignment" in edits:
         rec = apply_misalignment(rec, float(edits["sensor_misalignment"]["roll_rad"]))
     if "sensor_highpass" in edits:
-        rec = apply_highpass(rec, float(edits["sensor_highpass"]["fc_hz"]))
+        hp = edits["sensor_highpass"]
+        rec = apply_highpass(rec, float(hp["fc_hz"]), int(hp.get("order", 2)))
     if "sensor_noise" in edits:
         rec = apply_noise(rec, float(edits["sensor_noise"]["density_mps2_rthz"]))
     return rec
