@@ -19,7 +19,7 @@ import pytest
 
 from comfort_nodes.diagnosis import surrogate as sg
 from comfort_nodes.diagnosis.backend import SurrogateBackend
-from comfort_nodes.diagnosis.candidates import BY_KEY, Context
+from comfort_nodes.diagnosis.candidates import BY_KEY, DC_CREDIT, Context
 from comfort_nodes.diagnosis.holdout import split_mask
 
 FC_HZ = 1.5
@@ -60,4 +60,4 @@ def test_the_lost_dc_is_credited_to_the_high_pass() -> None:
     fit = hp.fit(ctx, ev)
     assert abs(fit.params["fc_hz"] / FC_HZ - 1) < 0.2, fit.params
     # the DC is the high-pass's own part of the gap, explained in full: 0.9 of the gap (SensorMisalignment's rule)
-    assert fit.reduction == pytest.approx(hp.DC_CREDIT, abs=0.02)
+    assert fit.reduction == pytest.approx(DC_CREDIT, abs=0.02)

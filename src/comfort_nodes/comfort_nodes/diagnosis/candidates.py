@@ -131,6 +131,19 @@ class Context:
         return max_wheel_order(self.meas.fs_hz, self.v, self.r_wheel)
 
 
+DC_CREDIT = 0.9  # share of the gap credited to a sensor effect for the DC difference it explains (one number)
+
+
+def dc_explained(ctx: Context, sim: Recording, axis: int) -> float:
+    """Share of the measured-minus-simulated mean reading on ``axis`` (position mean, fitting part) that
+    ``sim`` removes: 1 - |after| / |before| (a sensor effect's DC: misalignment's gravity leak on y, a
+    high-pass's lost gravity on z)."""
+    def dc(rec: Recording) -> float:
+        return float(np.mean([np.mean(ctx.mf.acc[p][:, axis]) - np.mean(rec.acc[p][:, axis]) for p in ctx.positions]))
+
+    return 1 - abs(dc(sim.select(ctx.fit_mask))) / max(abs(dc(ctx.bf)), 1e-12)
+
+
 class Candidate:
     key = ""
     title = ""
@@ -447,7 +460,6 @@ class TrackStiffness(Candidate):
 class SensorHighpass(Candidate):
     key, title, kind = "sensor_highpass", "sensor: piezo-electric high-pass (no DC)", "sensor"
     JOINT_GAIN = 0.1  # the joint fit with the long waves must leave 10 % of the gap less than the corner alone
-    DC_CREDIT = 0.9  # share of the gap credited for explaining the lost DC (SensorMisalignment's for its leak)
 
     def evidence(self, ctx: Context) -> Evidence:
         mz_m = float(np.mean([np.mean(ctx.mf.acc[p][:, 2]) for p in ctx.positions]))
@@ -477,11 +489,8 @@ class SensorHighpass(Candidate):
             fr = self._fit_with_long_waves(ctx, ev, fr)
         # the lost DC is the high-pass's own part of the gap (the band objective starts at 0.3 Hz): count how
         # much of it is explained, as the misalignment counts its gravity leak (0.9: the DC alone is one number)
-        before = np.mean([np.mean(ctx.mf.acc[p][:, 2]) - np.mean(ctx.bf.acc[p][:, 2]) for p in ctx.positions])
-        after = np.mean([np.mean(ctx.mf.acc[p][:, 2]) - np.mean(fr.sim.select(ctx.fit_mask).acc[p][:, 2])
-                         for p in ctx.positions])
         spectral = fr.reduction if fr.reduction is not None else ((ctx.d0 - fr.distance_db) / ctx.d0 if ctx.d0 > 0 else 0.0)
-        fr.reduction = float(max(spectral, self.DC_CREDIT * (1 - abs(after) / max(abs(before), 1e-12))))
+        fr.reduction = float(max(spectral, DC_CREDIT * dc_explained(ctx, fr.sim, 2)))
         return fr
 
     def _fit_with_long_waves(self, ctx: Context, ev: Evidence, alone: FitResult) -> FitResult:
@@ -572,11 +581,8 @@ class SensorMisalignment(Candidate):
         sim = ctx.simulate({self.key: {"roll_rad": d0}})  # the DC of y gives the angle directly
         best = FitResult(self.key, {"roll_rad": d0}, ctx.obj(sim), sim)
         if abs(np.degrees(d0)) > 0.5:  # the gravity leak is the DC of y: count how much of it is explained
-            before = np.mean([np.mean(ctx.mf.acc[p][:, 1]) - np.mean(ctx.bf.acc[p][:, 1]) for p in ctx.positions])
-            after = np.mean([np.mean(ctx.mf.acc[p][:, 1]) - np.mean(best.sim.select(ctx.fit_mask).acc[p][:, 1])
-                             for p in ctx.positions])
             spectral = (ctx.d0 - best.distance_db) / ctx.d0 if ctx.d0 > 0 else 0.0
-            best.reduction = float(max(spectral, 0.9 * (1 - abs(after) / max(abs(before), 1e-12))))
+            best.reduction = float(max(spectral, DC_CREDIT * dc_explained(ctx, best.sim, 1)))
         return best
 
 

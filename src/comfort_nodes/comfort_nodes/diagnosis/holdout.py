@@ -83,7 +83,7 @@ def held_out(backend: Backend, edits: dict, meas: Recording, base: Recording, ho
         for p, (m, b, s, mask) in zip(parts, runs, strict=True):
             lo = LineObjective.on(m, b, mask, lines_wheel_radius_m)
             p["reduction"]["lines"] = lo.reduction(s) if lo.seen else None
-        red = [max(r, p["reduction"]["lines"] or r) for r, p in zip(red, parts, strict=True)]
+        red = [r if p["reduction"]["lines"] is None else max(r, p["reduction"]["lines"]) for r, p in zip(red, parts, strict=True)]
         out["mean_reduction_credited"] = float(np.mean(red))
     mean_red = float(np.mean(red))
     out["overfitted"] = bool(fit_reduction > 0.1 and (mean_red < 0.3 * fit_reduction or min(red) < 0.0))
