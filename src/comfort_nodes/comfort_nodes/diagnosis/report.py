@@ -105,6 +105,9 @@ def verdict(d: Diagnosis) -> str:
                        "the model's parameter uncertainty")
         parts.append(f"Next candidate: {d.pair.title.split(' + ')[1]}; not named as a second effect: "
                      + ("; ".join(why) or "it does not shrink the remaining distance enough") + ".")
+    caution = _payload_like(d)
+    if caution:
+        parts.append(caution)
     runner = _ranked(d)[1] if len(d.candidates) > 1 else None
     told = d.pair.key.split("+")[1] if d.pair is not None and d.pair_rule else None
     if d.combination is None and runner is not None and runner.key != told:
@@ -117,6 +120,28 @@ def verdict(d: Diagnosis) -> str:
         parts.append("Recorded but not in the user's scenario, so left out: " + ", ".join(f"/imu/{p}" for p in d.unsimulated)
                      + " (add them to its sensor positions to use them).")
     return " ".join(parts)
+
+
+def _payload_like(d: Diagnosis) -> str:
+    """A caution when a named suspension change is payload-like (``diagnose.rigid_family``: k and c scaled
+    alike are, for the car body's rigid modes, exactly a car-body mass M_eq = 1/sqrt(k·c)): which evidence
+    ordered the two, and that it is weak (the bending frequency is known to the model to ±15 %; the blind
+    benchmark's largest confusion, payload read as suspension)."""
+    if d.combination is not None and d.combination.key.endswith("+suspension"):
+        fam = (d.family or {}).get("stage2") or {}
+    elif d.candidates and d.candidates[0].key == "suspension":
+        fam = (d.family or {}).get("stage1") or {}
+    else:
+        return ""
+    if fam.get("equivalent", 0.0) < 0.5:
+        return ""
+    bend, pred = fam.get("bend", float("nan")), fam.get("predicted", float("nan"))
+    why = (f"the car body's bending peak moved {bend:+.3f} (log) where that payload predicts {pred:+.3f}"
+           if np.isfinite(bend) else "no bending mode in the model to tell them apart")
+    return (f"The suspension change is payload-like (k and c scaled alike act on the rigid modes as a car body "
+            f"x{fam.get('mass_eq', float('nan')):.2f} heavier): {why}, so the suspension is ranked before the "
+            f"payload (weight of payload {fam.get('w_payload', 0.0):.2f}), but that evidence is weak: check the load "
+            "before retuning the suspension.")
 
 
 def _ranked(d: Diagnosis) -> list[CandidateResult]:
