@@ -51,6 +51,12 @@ class FitResult:
     n_sims: int = 0
     reduction: float | None = None  # set when the candidate's shrink is not the spectral one (DC evidence)
 
+    def shrink(self, d0_db: float) -> float:
+        """The candidate's shrink of the gap: ``reduction`` when set, else 1 - distance / d0."""
+        if self.reduction is not None:
+            return self.reduction
+        return (d0_db - self.distance_db) / d0_db if d0_db > 0 else 0.0
+
 
 class Context:
     """Everything a candidate needs: measured and baseline simulated runs, the fit mask, the backend."""
@@ -486,14 +492,14 @@ class SensorHighpass(Candidate):
         if not ev.init.get("dc_lost"):
             return fr
         if ctx.backend.supports(LongWavelength.key) and LongWavelength.key not in ctx.base_edits:
-            fr = self._fit_with_long_waves(ctx, ev, fr)
+            fr = self._fit_with_long_waves(ctx, ev, fr, sims)
         # the lost DC is the high-pass's own part of the gap (the band objective starts at 0.3 Hz): count how
         # much of it is explained, as the misalignment counts its gravity leak (0.9: the DC alone is one number)
-        spectral = fr.reduction if fr.reduction is not None else ((ctx.d0 - fr.distance_db) / ctx.d0 if ctx.d0 > 0 else 0.0)
-        fr.reduction = float(max(spectral, DC_CREDIT * dc_explained(ctx, fr.sim, 2)))
+        fr.reduction = float(max(fr.shrink(ctx.d0), DC_CREDIT * dc_explained(ctx, fr.sim, 2)))
         return fr
 
-    def _fit_with_long_waves(self, ctx: Context, ev: Evidence, alone: FitResult) -> FitResult:
+    def _fit_with_long_waves(self, ctx: Context, ev: Evidence, alone: FitResult,
+                             sims: dict[float, Recording]) -> FitResult:
         """The corner fitted jointly with the level of the long waves (issue 7, session 13).
 
         A piezo high-pass removes the 0.2-2 Hz band that missing long waves (geometry filtered at 35 m)
@@ -503,13 +509,13 @@ class SensorHighpass(Candidate):
         ``fit_additive`` on the high-passed unit run). The candidate keeps only the corner (the long
         waves are a candidate of their own, fitted given the high-pass in the conditional stage); its
         shrink is the joint one when the long waves are needed, i.e. when the joint fit leaves clearly
-        less than the corner alone (``JOINT_GAIN``)."""
+        less than the corner alone (``JOINT_GAIN``). ``sims``: the corner-alone runs already made, by corner."""
         unit = {LongWavelength.key: {"level": 1.0, "cutoff_m": 35.0}}
         fits: dict[float, tuple[float, float]] = {}
 
         def d(fc: float) -> float:
             hp = {self.key: {"fc_hz": fc}}
-            p0 = ctx.obj.powers(ctx.simulate(hp))
+            p0 = ctx.obj.powers(sims.get(fc) or ctx.simulate(hp))
             p1 = np.maximum(ctx.obj.powers(ctx.simulate({**hp, **unit})) - p0, 0.0)
             fits[fc] = fit_additive(ctx.obj.pm, p0, p1)
             return fits[fc][1]
@@ -518,7 +524,7 @@ class SensorHighpass(Candidate):
         alpha = fits[fc][0] if fc in fits else 0.0
         if alpha <= 0 or dist > alone.distance_db - self.JOINT_GAIN * ctx.d0:
             return alone
-        sim = ctx.simulate({self.key: {"fc_hz": fc}})
+        sim = sims.get(fc) or ctx.simulate({self.key: {"fc_hz": fc}})
         ev.for_.append(f"the DC is lost, so the high-pass is certain: fitted with the long-wave level free, the corner is "
                        f"{fc:.2f} Hz (alone {alone.params['fc_hz']:.2f} Hz) and the two together leave "
                        f"{dist:.2f} dB of {ctx.d0:.2f} dB (the corner alone {alone.distance_db:.2f} dB)")
@@ -581,8 +587,7 @@ class SensorMisalignment(Candidate):
         sim = ctx.simulate({self.key: {"roll_rad": d0}})  # the DC of y gives the angle directly
         best = FitResult(self.key, {"roll_rad": d0}, ctx.obj(sim), sim)
         if abs(np.degrees(d0)) > 0.5:  # the gravity leak is the DC of y: count how much of it is explained
-            spectral = (ctx.d0 - best.distance_db) / ctx.d0 if ctx.d0 > 0 else 0.0
-            best.reduction = float(max(spectral, DC_CREDIT * dc_explained(ctx, best.sim, 1)))
+            best.reduction = float(max(best.shrink(ctx.d0), DC_CREDIT * dc_explained(ctx, best.sim, 1)))
         return best
 
 

@@ -402,7 +402,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
                                            {}, ctx.d0, ctx.d0, 0.0, 0.0, None))
             continue
         fr = cand.fit(ctx, ev)
-        red = fr.reduction if fr.reduction is not None else ((ctx.d0 - fr.distance_db) / ctx.d0 if ctx.d0 > 0 else 0.0)
+        red = fr.shrink(ctx.d0)
         tol = tolerance_factor(cand.key, fr.params, param_tolerance, floor, mode_hz)
         if tol < 0.5:
             ev.against.append(f"fitted change within the model's parameter tolerance (±{100 * param_tolerance:.0f} %)")
@@ -443,7 +443,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
                 runner_up.append({"key": r.key, "signature_score": round(ev.score, 4), "fitted": False})
                 continue
             fr = cand.fit(ctx2, ev)
-            red2 = fr.reduction if fr.reduction is not None else ((ctx2.d0 - fr.distance_db) / ctx2.d0 if ctx2.d0 > 0 else 0.0)
+            red2 = fr.shrink(ctx2.d0)
             stage2.append((r, ev, fr, float(red2)))
         credit2 = line_credit(ctx2.lines, {r.key: red2 for r, _, _, red2 in stage2},
                               {r.key: fr.sim for r, _, fr, _ in stage2 if fr.params})
