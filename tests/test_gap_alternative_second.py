@@ -98,3 +98,29 @@ def test_bending_retune_counts_for_the_payload_against_a_rival() -> None:
                ("wheel_polygon", 0.0002, {"order": 1}), ("payload", 0.315, {"mass_scale": 1.64})], ru, "payload",
               "suspension+flexible_modes")
     assert d.ranking[:2] == ["suspension", "payload"]
+
+
+def test_named_pair_suspension_and_bending_retune_down_reads_as_payload() -> None:
+    # fresh blind 46464 case 14 (session 14; payload x1.57 and suspension k x0.56 both hidden): the pair named
+    # suspension (k x0.57) + the model's own 10.5 Hz bending mode retuned to 7.75 Hz; a suspension change
+    # leaves the bending in place, a car-body mass M lowers it by sqrt(1/M): (10.5/7.75)² = 1.84
+    from comfort_nodes.diagnosis.report import _retune_as_payload
+
+    ru = [_ru("payload", 0.988, 0.0913, 0.12), _ru("flexible_modes", 0.961, 0.1576, 0.35),
+          _ru("track_stiffness", 0.322, 0.0002, 0.0)]
+    ru[1]["params"] = {"f_hz": 7.75, "zeta": 0.025}
+    d = _diag([("suspension", 0.30, {"k_scale": 0.57, "c_scale": 1.0}), ("flexible_modes", 0.05, {"f_hz": 7.75}),
+               ("payload", 0.04, {"mass_scale": 1.42}), ("track_stiffness", 0.001, {"scale": 1.1})], ru)
+    flex = {"f_hz": 7.75, "zeta": 0.025}
+    d.combination = CandidateResult("suspension+flexible_modes", "s + f", "combination", 0.3, [], [],
+                                    {"suspension": {"k_scale": 0.57, "c_scale": 1.0}, "flexible_modes": flex},
+                                    1.0, 0.6, 0.4, 0.16, None)
+    assert d.identified == ["suspension", "flexible_modes"]
+    assert d.ranking[:3] == ["suspension", "payload", "flexible_modes"]
+    text = _retune_as_payload(d)
+    assert "7.75 Hz instead of 10.50 Hz" in text and "x1.84 heavier" in text
+    flex["f_hz"] = 12.4  # retuned *up*: no mass does that; the pair's order stays
+    assert d.ranking[:2] == ["suspension", "flexible_modes"] and _retune_as_payload(d) == ""
+    flex["f_hz"] = 7.75
+    d.mode_hz = None  # the model has no bending mode: a fitted mode is a missing one, not a retune
+    assert d.ranking[:2] == ["suspension", "flexible_modes"]

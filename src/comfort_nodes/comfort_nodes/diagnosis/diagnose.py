@@ -102,7 +102,7 @@ class Diagnosis:
             named = [c.key for c in self.candidates if c.score > 0 and tolerance_factor(
                 c.key, c.params, self.param_tolerance, self.floor_density, self.mode_hz) >= 0.5]
             return named + [c.key for c in self.candidates if c.key not in named]
-        retune = bending_retune_down(self.runner_up, self.mode_hz) if named == ["suspension"] else None
+        retune = self.retune_as_payload
         if self.combination is None and self.alternative and self.alternative not in named:
             # the other explanation of the same rigid-mode gap, behind an effect seen in what is left of it
             ahead = effect_ahead_of_alternative(self.runner_up, self.alternative,
@@ -113,9 +113,30 @@ class Diagnosis:
             # effect, and the conditional ranking below (tolerance-weighted) orders the second place instead
             named = named + [k for k in self.pair.key.split("+") if k not in named]
         rank = named + [c.key for c in self.candidates if c.key not in named]
-        if retune and self.combination is None and rank[1:2] == ["flexible_modes"] and "payload" in rank:
+        if retune and rank[1:2] == ["flexible_modes"] and "payload" in rank:
             rank = [rank[0], "payload", *[k for k in rank[1:] if k != "payload"]]  # the retune is the payload's
         return rank
+
+    @property
+    def retune_as_payload(self) -> dict | None:
+        """Behind a suspension named first, the model's own bending mode retuned *down* (the pair named,
+        ``combination`` suspension+flexible_modes, or the conditional stage's refit when nothing else is
+        named, :func:`bending_retune_down`): the payload's fingerprint, so :attr:`ranking` puts the payload
+        in the retune's second place. Returns the retune's runner-up entry ({key, params, score}) or None.
+
+        A named pair too (session 14): payload x1.57 and a suspension k x0.56 both hidden (fresh blind 46464
+        case 14) were named suspension + the 10.5 Hz mode retuned to 7.75 Hz (M = (10.5/7.75)² = 1.84
+        would do that); 14141 case 31, payload x1.63 + k x0.60, c x2.59: retuned to 7.40 Hz."""
+        named = self.identified
+        if self.mode_hz is None or named[:1] != ["suspension"]:
+            return None
+        if self.combination is None:
+            return bending_retune_down(self.runner_up, self.mode_hz) if named == ["suspension"] else None
+        if self.combination.key != "suspension+flexible_modes":
+            return None
+        p = self.combination.params.get("flexible_modes", {})
+        f = float(p.get("f_hz", self.mode_hz))
+        return {"key": "flexible_modes", "params": p, "score": self.combination.score} if f < self.mode_hz else None
 
     @property
     def identified(self) -> list[str]:

@@ -108,6 +108,9 @@ def verdict(d: Diagnosis) -> str:
     caution = _payload_like(d)
     if caution:
         parts.append(caution)
+    retune = _retune_as_payload(d)
+    if retune:
+        parts.append(retune)
     runner = _ranked(d)[1] if len(d.candidates) > 1 else None
     told = d.pair.key.split("+")[1] if d.pair is not None and d.pair_rule else None
     if d.combination is None and runner is not None and runner.key != told:
@@ -142,6 +145,21 @@ def _payload_like(d: Diagnosis) -> str:
             f"x{fam.get('mass_eq', float('nan')):.2f} heavier): {why}, so the suspension is ranked before the "
             f"payload (weight of payload {fam.get('w_payload', 0.0):.2f}), but that evidence is weak: check the load "
             "before retuning the suspension.")
+
+
+def _retune_as_payload(d: Diagnosis) -> str:
+    """Why the payload is ranked second behind a suspension where the fit retuned the model's own bending
+    mode down (:attr:`Diagnosis.retune_as_payload`): a car-body mass lowers the first bending frequency
+    f = (4.730/L)²·sqrt(EI/mu) as sqrt(1/M), a suspension change does not."""
+    u = d.retune_as_payload
+    if u is None or d.mode_hz is None:
+        return ""
+    f = float(u["params"].get("f_hz", d.mode_hz))
+    return (f"The model's own first bending mode fits at {f:.2f} Hz instead of {d.mode_hz:.2f} Hz "
+            f"({100 * (f / d.mode_hz - 1):+.0f} %): a suspension change leaves the bending mode in place, a car "
+            f"body x{(d.mode_hz / f) ** 2:.2f} heavier lowers it so (f ∝ 1/sqrt(M)), so the payload is ranked "
+            "second in that retune's place: check the load (and the model's bending frequency, known to about "
+            "±15 %).")
 
 
 def _ranked(d: Diagnosis) -> list[CandidateResult]:
