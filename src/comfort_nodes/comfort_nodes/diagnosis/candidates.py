@@ -14,9 +14,20 @@ import numpy as np
 from scipy import ndimage, signal, stats
 
 from .backend import Backend
-from .fit import G, LineObjective, Objective, apply_sensor_edits, fit_additive, max_wheel_order, search_log
+from .fit import (
+    COHERENT_MIN_DB,
+    LINE_MIN_DB,
+    CoherentLines,
+    G,
+    LineObjective,
+    Objective,
+    apply_sensor_edits,
+    fit_additive,
+    max_wheel_order,
+    search_log,
+)
 from .localise import Spectra, spectra
-from .recording import FRAME_POSITIONS, Recording
+from .recording import FRAME_POSITIONS, Recording, bogie_positions
 from .signatures import (
     OrderSpectrum,
     half_power_damping,
@@ -83,6 +94,7 @@ class Context:
         self.body = [p for p in self.positions if p not in FRAME_POSITIONS] or self.positions
         self._om: tuple[OrderSpectrum, OrderSpectrum] | None = None
         self._lines: LineObjective | None = None
+        self._coherent: CoherentLines | None = None
         self.mf, self.bf = mf, bf
 
     def orders(self) -> tuple[OrderSpectrum, OrderSpectrum]:
@@ -97,6 +109,14 @@ class Context:
             om, ob = self.orders()
             self._lines = LineObjective(om, ob, self.fit_mask, self.positions, self.max_order, self.r_wheel)
         return self._lines
+
+    @property
+    def coherent(self) -> CoherentLines:
+        """The coherent wheel-order lines of this baseline (fitting part, over the bogies)."""
+        if self._coherent is None:
+            self._coherent = CoherentLines(self.mf, self.bf, self.fit_mask, self.bogies, self.max_order,
+                                           self.r_wheel)
+        return self._coherent
 
     def simulate(self, edits: dict) -> Recording:
         allp = {**self.base_edits, **edits}
@@ -127,9 +147,8 @@ class Context:
 
     @property
     def bogies(self) -> list[str]:
-        """Where a wheel or track source is read, front bogie first: the bogie frames when both are recorded,
-        else the car-body floor over each bogie."""
-        return self.frames if len(self.frames) == 2 else self.body_ends
+        """Where a wheel or track source is read (:func:`recording.bogie_positions`)."""
+        return bogie_positions(self.positions)
 
     @property
     def max_order(self) -> int:
@@ -264,7 +283,11 @@ class WheelPolygon(Candidate):
         # survives a broadband change of floor or transmission); the comb (many orders: impacts) is
         # counted on the prominence only, so a raised noise floor near the top is no comb
         prom = wheel_order_prominence(om, ob, ctx.bogies, nmax, half_width=0.06)
+        # and on the coherent residual (signatures.coherent_line_table), which sees a line under the track's
+        # own content; its threshold COHERENT_MIN_DB maps onto LINE_MIN_DB (one window: noisier entries)
         e = np.maximum(wheel_orders(om, ob, ctx.bogies, nmax), prom)
+        if ctx.coherent.seen:  # (a comb there is not: see CoherentLines)
+            e = np.maximum(e, ctx.coherent.m0 - (COHERENT_MIN_DB - LINE_MIN_DB))
         i, j = np.unravel_index(int(np.argmax(e)), e.shape)
         n, ex = int(i) + 1, float(e[i, j])
         other = float(e[i, 1 - j]) if e.shape[1] > 1 else ex
@@ -282,11 +305,22 @@ class WheelPolygon(Candidate):
         return ev
 
     def fit(self, ctx: Context, ev: Evidence) -> FitResult:
-        """Amplitude: power fit of a unit polygon, on the wheel-order line table when the measured order
-        spectrum has a line the model lacks (``ctx.lines.seen``, :class:`fit.LineObjective`: one line in
-        one of the ~25 bands hardly moves the band distance), else on the band levels. (The shrink it is
-        credited with is decided in :func:`diagnose.line_credit`.)"""
+        """Amplitude and phase from two unit polygons in quadrature on the coherent residual when it has a
+        line at that order (``ctx.coherent``, :class:`fit.CoherentLines`: the measured line as it is,
+        phase included); else the amplitude by a power fit of a unit polygon, on the wheel-order line table
+        when the measured order spectrum has a line the model lacks (``ctx.lines.seen``,
+        :class:`fit.LineObjective`: one line in one of the ~25 bands hardly moves the band distance), else
+        on the band levels. (The shrink it is credited with is decided in :func:`diagnose.line_credit`.)"""
         unit = {self.key: {"wheelset": ev.init["wheelset"], "order": ev.init["order"], "amplitude_m": 1e-4}}
+        co = ctx.coherent
+        if co.seen and np.any(co.entries[ev.init["order"] - 1]):
+            # the line is seen coherently: amplitude and phase from two unit runs in quadrature
+            u0 = ctx.simulate({self.key: {**unit[self.key], "phase": 0.0}})
+            u90 = ctx.simulate({self.key: {**unit[self.key], "phase": np.pi / 2}})
+            scale, phase = co.fit_quadrature(ev.init["order"], u0, u90)
+            params = dict(unit[self.key], amplitude_m=1e-4 * scale, phase=phase)
+            sim = ctx.simulate({self.key: params})
+            return FitResult(self.key, params, ctx.obj(sim), sim, 3)
         lo = ctx.lines
         if not lo.seen:
             return self._additive(ctx, unit, "amplitude_m", 1e-4)

@@ -16,7 +16,7 @@ import numpy as np
 from .align import Alignment, find_offset
 from .backend import Backend
 from .candidates import BY_KEY, LIBRARY, Context, bending_shift
-from .fit import LineObjective, search_log
+from .fit import CoherentLines, LineObjective, search_log
 from .holdout import CheckRun, held_out, prepare_check, split_mask
 from .localise import BandGap, EventGap, SectionGap, band_gap, event_gap, section_gap, spectra
 from .recording import Recording
@@ -430,7 +430,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
         results.append(CandidateResult(cand.key, cand.title, cand.kind, round(ev.score, 4), ev.for_, ev.against,
                                        _clean(fr.params), ctx.d0, fr.distance_db, red, _score(red, ev.score) * tol,
                                        fr.sim))
-    credit = line_credit(ctx.lines, {r.key: r.fit_reduction for r in results},
+    credit = line_credit(ctx.lines, ctx.coherent, {r.key: r.fit_reduction for r in results},
                          {r.key: r.sim for r in results if r.sim is not None and r.params})
     line_credited: set[str] = set()
     for r in results:
@@ -466,7 +466,7 @@ def diagnose(meas: Recording, backend: Backend, checks: list[Recording] | None =
             fr = cand.fit(ctx2, ev)
             red2 = fr.shrink(ctx2.d0)
             stage2.append((r, ev, fr, float(red2)))
-        credit2 = line_credit(ctx2.lines, {r.key: red2 for r, _, _, red2 in stage2},
+        credit2 = line_credit(ctx2.lines, ctx2.coherent, {r.key: red2 for r, _, _, red2 in stage2},
                               {r.key: fr.sim for r, _, fr, _ in stage2 if fr.params})
         stage2 = [(r, ev, fr, credit2[r.key]) for r, ev, fr, _ in stage2]
         fam = {r.key: (fr, red2, ev) for r, ev, fr, red2 in stage2 if r.key in FAMILY}
@@ -588,11 +588,13 @@ def calibration_order(results: list[CandidateResult], runner_up: list[dict], tol
             "ahead": ahead}
 
 
-def line_credit(lines: LineObjective, band: dict[str, float], sims: dict[str, Recording]) -> dict[str, float]:
+def line_credit(lines: LineObjective, coherent: CoherentLines, band: dict[str, float],
+                sims: dict[str, Recording]) -> dict[str, float]:
     """Shrink credited to each candidate: its band-level one (``band``), and for a wheel defect, when the
-    measured order spectrum has a line the model lacks (``lines.seen``), the larger of that and the share
-    of the wheel-order line distance (:class:`fit.LineObjective`) that it removes *beyond* what the best
-    of the other fitted candidates (``sims``) removes of it.
+    measured order spectrum has a line the model lacks (``lines.seen``, ``coherent.seen``), the larger of
+    that and the share of the wheel-order line distance (:class:`fit.LineObjective`; of the coherent
+    residual lines, :class:`fit.CoherentLines`) that it removes *beyond* what the best of the other fitted
+    candidates (``sims``) removes of it.
 
     A polygon or a flat is one line or a comb in one or a few of the ~25 bands: the band distance hardly
     moves with it (seed 8888: oracle shares -1.5 to 2.7 % for five polygons ranked behind rescalings),
@@ -602,11 +604,14 @@ def line_credit(lines: LineObjective, band: dict[str, float], sims: dict[str, Re
     the ends, where its antinodes are) as well as or better than a polygon on one wheelset (strongest
     over its own bogie), and the line is no evidence for the wheel. Rescalings of the transmission move a
     line and its neighbourhood alike and explain ~0 of it."""
-    if not lines.seen:
-        return dict(band)
-    red = {k: lines.reduction(s) for k, s in sims.items()}
-    other = max([0.0, *[v for k, v in red.items() if k not in WHEEL_FIXED]])
-    return {k: max(b, red[k] - other) if k in WHEEL_FIXED and k in red else b for k, b in band.items()}
+    out = dict(band)
+    for obj in (lines, coherent):
+        if not obj.seen:
+            continue
+        red = {k: obj.reduction(s) for k, s in sims.items()}
+        other = max([0.0, *[v for k, v in red.items() if k not in WHEEL_FIXED]])
+        out = {k: max(b, red[k] - other) if k in WHEEL_FIXED and k in red else b for k, b in out.items()}
+    return out
 
 
 def family_order(f_payload: float, f_suspension: float, red_payload: float, red_suspension: float) -> tuple[float, float]:

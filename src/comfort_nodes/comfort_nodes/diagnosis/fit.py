@@ -14,8 +14,18 @@ import numpy as np
 from scipy import optimize, signal
 
 from .localise import Spectra, band_powers, spectra, third_octave_bands
-from .recording import Recording
-from .signatures import OrderSpectrum, order_lines, order_spectrum, wheel_order_prominence, wheel_orders
+from .recording import Recording, bogie_positions
+from .signatures import (
+    LineSpectrum,
+    OrderSpectrum,
+    coherent_line_fit,
+    coherent_line_powers,
+    line_spectrum,
+    order_lines,
+    order_spectrum,
+    wheel_order_prominence,
+    wheel_orders,
+)
 
 G = 9.80665
 
@@ -137,6 +147,66 @@ class LineObjective:
         lu = order_lines(self.orders(unit), self.positions, self.max_order, LINE_HALF_WIDTH)
         alpha, _ = fit_additive(lb * 10 ** (self.m0 / 10), lb, np.maximum(lu - lb, 0.0))
         return alpha
+
+
+COHERENT_MIN_DB = 15.0  # a line of the coherent residual (signatures.coherent_line_table) the model lacks
+COHERENT_MAX_ORDERS = 4  # lines at more wheel orders than this are a comb (the polygon's signature: ncomb < 4.5)
+
+
+class CoherentLines:
+    """Wheel-order lines of the measured run that the model lacks, read on the residual measured - H·simulated
+    of one-window complex order spectra (:func:`signatures.coherent_line_table`), fitting part, vertical axis,
+    over the bogies (:func:`recording.bogie_positions`): what an order-1 polygon is seen by (its line at 2·pi·r is buried in the track's own
+    content in power spectra, which the residual cancels).
+
+    ``seen``: entries above COHERENT_MIN_DB (noise entries of the one-window residual reach +7.5 dB; a
+    0.06 mm order-1 polygon over its own bogie +24 dB) at one to COHERENT_MAX_ORDERS wheel orders. More is a
+    comb: impacts (a flat), or a flat fitted at another wheel angle than the measured one (its lines then
+    stay in the residual at every order although their power is right); the power table
+    (:class:`LineObjective`) reads those, and a polygon's one line taken out of such a comb would be
+    credited with a flat's share. Over the bogies only: the car body carries a wheel's line through the
+    secondary suspension and its bending mode, whose model-form error turns the line's phase (fresh 78787/19:
+    an order-1 line at 10.6 Hz, the model's bending at 10.5 Hz ±15 %; fitted on the frame, the polygon
+    raised the floor's residual lines by 6-9 dB). ``reduction(sim)``: the share of those entries' dB
+    (above 0) that a simulation removes; a source explains them only when it is added with the measured
+    line's amplitude *and* phase (:func:`signatures.coherent_line_fit`), a rescaling of the transmission not
+    at all (H absorbs it). The neighbourhoods stay the baseline's: a simulation that cancels the track's
+    content less well raises the residual's floor, which is no explanation of the line."""
+
+    def __init__(self, meas_part: Recording, base_part: Recording, mask: np.ndarray, positions: list[str],
+                 max_order: int, wheel_radius_m: float) -> None:
+        self.x, self.mask, self.r = meas_part.chainage_m, mask, float(wheel_radius_m)
+        self.positions, self.max_order = list(positions), int(max_order)
+        self.zm = line_spectrum(meas_part, self.x, self.r)
+        self.zb = line_spectrum(base_part, self.x, self.r)
+        line, self.bg0 = coherent_line_powers(self.zm, self.zb, self.positions, self.max_order)
+        self.m0 = 10 * np.log10(line / self.bg0)
+        self.entries = self.m0 > COHERENT_MIN_DB
+        self.seen = 1 <= int(np.sum(np.any(self.entries, axis=1))) <= COHERENT_MAX_ORDERS
+
+    def spectrum(self, sim: Recording) -> LineSpectrum:
+        return line_spectrum(sim.select(self.mask), self.x, self.r)
+
+    def reduction(self, sim: Recording) -> float:
+        if not self.seen:
+            return 0.0
+        line, _ = coherent_line_powers(self.zm, self.spectrum(sim), self.positions, self.max_order)
+        m = 10 * np.log10(line / self.bg0)
+        return float(1 - np.sum(np.maximum(m[self.entries], 0.0)) / np.sum(self.m0[self.entries]))
+
+    def fit_quadrature(self, order: int, unit0: Recording, unit90: Recording) -> tuple[float, float]:
+        """(scale, phase_rad) of a line source of ``order`` whose unit runs at phases 0 and pi/2 are given:
+        the source added with amplitude scale x the unit's and that phase explains the measured line."""
+        c = coherent_line_fit(self.zm, self.zb, [self.spectrum(unit0), self.spectrum(unit90)], order,
+                              self.positions)
+        return float(np.hypot(c[0], c[1])), float(np.arctan2(c[1], c[0]) % (2 * np.pi))
+
+    @classmethod
+    def on(cls, meas: Recording, base: Recording, mask: np.ndarray, wheel_radius_m: float) -> CoherentLines:
+        """The coherent lines of ``base`` against ``meas`` on the samples of ``mask`` (as :meth:`LineObjective.on`)."""
+        mp, bp = meas.select(mask), base.select(mask)
+        return cls(mp, bp, mask, bogie_positions(p for p in mp.acc if p in bp.acc),
+                   max_wheel_order(meas.fs_hz, mp.mean_speed_mps, wheel_radius_m), wheel_radius_m)
 
 
 def fit_additive(pm: np.ndarray, p0: np.ndarray, p1: np.ndarray, alpha_max: float = 1e6) -> tuple[float, float]:

@@ -14,7 +14,7 @@ import numpy as np
 
 from .align import Alignment, find_offset
 from .backend import Backend
-from .fit import LineObjective, apply_sensor_edits
+from .fit import CoherentLines, LineObjective, apply_sensor_edits
 from .recording import Recording
 from .shrink import gap_measures, reduction
 
@@ -65,7 +65,8 @@ def held_out(backend: Backend, edits: dict, meas: Recording, base: Recording, ho
     wheel-order line distance (``lines_wheel_radius_m`` given: ``diagnose.line_credit``) that is, on each
     part, the larger of the band-level and the line-distance shrink (:meth:`fit.LineObjective.on`, the
     part's own baseline; a part with no line the model lacks counts its band shrink): a polygon is one
-    line in one of ~25 bands, its band shrink is ~0 wherever it is fitted."""
+    line in one of ~25 bands, its band shrink is ~0 wherever it is fitted. The line shrink is the larger of
+    the power table's and the coherent residual's (:class:`fit.CoherentLines`) where each sees a line."""
     before = gap_measures(meas, base, holdout_mask)
     after = gap_measures(meas, sim_full, holdout_mask)
     parts: list[dict] = [{"part": "main run, held-out chainage", "speed_mps": float(meas.speed_mps[holdout_mask].mean()),
@@ -81,8 +82,9 @@ def held_out(backend: Backend, edits: dict, meas: Recording, base: Recording, ho
     out: dict = {"parts": parts, "mean_reduction_band_db": float(np.mean(red))}
     if lines_wheel_radius_m is not None:
         for p, (m, b, s, mask) in zip(parts, runs, strict=True):
-            lo = LineObjective.on(m, b, mask, lines_wheel_radius_m)
-            p["reduction"]["lines"] = lo.reduction(s) if lo.seen else None
+            seen = [o for o in (LineObjective.on(m, b, mask, lines_wheel_radius_m),
+                                CoherentLines.on(m, b, mask, lines_wheel_radius_m)) if o.seen]
+            p["reduction"]["lines"] = max(o.reduction(s) for o in seen) if seen else None
         red = [r if p["reduction"]["lines"] is None else max(r, p["reduction"]["lines"]) for r, p in zip(red, parts, strict=True)]
         out["mean_reduction_credited"] = float(np.mean(red))
     mean_red = float(np.mean(red))

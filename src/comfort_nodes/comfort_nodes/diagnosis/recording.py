@@ -19,6 +19,17 @@ FRAME_POSITIONS = ("bogie_front", "bogie_rear")  # bogie frames at their centres
 AXES = ("x", "y", "z")
 
 
+def bogie_positions(positions: Iterable[str]) -> list[str]:
+    """Where a wheel or track source is read, front bogie first: the bogie frames when both are recorded,
+    else the car-body floor over each bogie (or the first floor sensor)."""
+    positions = list(positions)
+    frames = [p for p in FRAME_POSITIONS if p in positions]
+    if len(frames) == 2:
+        return frames
+    body = [p for p in positions if p not in FRAME_POSITIONS] or positions
+    return [p for p in ("front_bogie", "rear_bogie") if p in body] or body[:1]
+
+
 @dataclass
 class Recording:
     """One run on a uniform time base.

@@ -50,22 +50,129 @@ def order_spectrum(rec: Recording, wheel_radius_m: float, rev_per_seg: int = 48)
     amplitude-modulated into a plateau +-0.7 orders wide only 24 dB under it: a strong line's prominence
     over its neighbourhood saturated there (a polygon on a bogie frame fitted at 1/50 of its amplitude).
     Upsampled 8 x the gain varies by < 0.3 % up to 0.45·fs."""
-    x = rec.chainage_m
     circ = 2 * np.pi * wheel_radius_m
-    ds = rec.mean_speed_mps / rec.fs_hz
-    grid = np.arange(x[0], x[-1], ds)
+    grid, ds = chainage_grid(rec)
     per_rev = circ / ds
     nper = int(min(rev_per_seg * per_rev, len(grid) // 2))
-    n_up = len(x) * ORDER_UPSAMPLE
-    x_up = np.interp(np.arange(n_up) / ORDER_UPSAMPLE, np.arange(len(x)), x)
     out = {}
     o = np.zeros(0)
     for p in rec.positions:
-        up = signal.resample_poly(rec.acc[p] - rec.acc[p].mean(axis=0), ORDER_UPSAMPLE, 1, axis=0)
-        a = np.column_stack([np.interp(grid, x_up, up[:, k]) for k in range(3)])
+        a = on_chainage(rec, p, rec.chainage_m, grid)
         o, pp = signal.welch(a, per_rev, nperseg=nper, axis=0, detrend="constant")
         out[p] = pp
     return OrderSpectrum(o, out)
+
+
+def chainage_grid(rec: Recording) -> tuple[np.ndarray, float]:
+    """Uniform chainage grid (m) over ``rec`` at the mean distance per sample, and its step (m)."""
+    ds = rec.mean_speed_mps / rec.fs_hz
+    return np.arange(rec.chainage_m[0], rec.chainage_m[-1], ds), ds
+
+
+def on_chainage(rec: Recording, pos: str, chainage_m: np.ndarray, grid: np.ndarray) -> np.ndarray:
+    """Acceleration (n_grid, 3) at ``pos`` resampled onto ``grid``, sample k of ``rec`` standing at
+    ``chainage_m[k]``: upsampled ORDER_UPSAMPLE x (see :func:`order_spectrum`), then linear interpolation."""
+    x = chainage_m
+    x_up = np.interp(np.arange(len(x) * ORDER_UPSAMPLE) / ORDER_UPSAMPLE, np.arange(len(x)), x)
+    up = signal.resample_poly(rec.acc[pos] - rec.acc[pos].mean(axis=0), ORDER_UPSAMPLE, 1, axis=0)
+    return np.column_stack([np.interp(grid, x_up, up[:, k]) for k in range(3)])
+
+
+@dataclass
+class LineSpectrum:
+    """Complex vertical spectrum over wheel revolutions, one Hann window over the whole part."""
+    order: np.ndarray  # cycles per wheel revolution
+    z: dict[str, np.ndarray]  # position -> complex spectrum (n_order,)
+
+
+def line_spectrum(rec: Recording, chainage_m: np.ndarray, wheel_radius_m: float) -> LineSpectrum:
+    """Order-tracked complex spectrum of the vertical axis, sample k of ``rec`` read at ``chainage_m[k]``
+    (the measured run's chainage for a simulation of it too: the same grid, so the two spectra are
+    comparable bin by bin, phase included)."""
+    ref = Recording(rec.t_s, rec.speed_mps, chainage_m, rec.acc, rec.name, rec.meta)
+    grid, ds = chainage_grid(ref)
+    w = signal.windows.hann(len(grid))
+    order = np.fft.rfftfreq(len(grid), ds) * 2 * np.pi * wheel_radius_m
+    return LineSpectrum(order, {p: np.fft.rfft(on_chainage(ref, p, chainage_m, grid)[:, 2] * w)
+                                for p in rec.positions})
+
+
+COHERENT_RING = 0.15  # orders either side of a line on which the complex transfer measured/simulated is read
+COHERENT_DEPTH = 1e-6  # deepest cancellation of the measured content counted (60 dB)
+COHERENT_LINE_BINS = 2.5  # a line's half-width in bins of the one-window spectrum (the Hann main lobe: 2)
+
+
+def _coherent_parts(zm: LineSpectrum, zs: LineSpectrum, order: int, pos: str
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, complex]:
+    """(line bins, neighbourhood bins, residual M - H·S, H) at integer ``order`` and ``pos``."""
+    do = zm.order[1]
+    d = np.abs(zm.order - order)
+    line = d <= COHERENT_LINE_BINS * do
+    ring = (d > (COHERENT_LINE_BINS + 1) * do) & (d <= COHERENT_RING)
+    bg = (d > (COHERENT_LINE_BINS + 1) * do) & (d <= 1.0)
+    m, s = zm.z[pos], zs.z[pos]
+    sxy = complex(np.sum(m[ring] * np.conj(s[ring])))
+    sxx, syy = max(float(np.sum(np.abs(s[ring]) ** 2)), 1e-300), max(float(np.sum(np.abs(m[ring]) ** 2)), 1e-300)
+    gamma0 = 1.0 / np.sqrt(max(int(np.sum(ring)) / 2, 1))  # |coherence| of unrelated runs over ~n/2 independent bins
+    g = float(np.clip((abs(sxy) / np.sqrt(sxx * syy) - gamma0) / (1.0 - gamma0), 0.0, 1.0))
+    h = g * sxy / max(abs(sxy), 1e-300) * np.sqrt(syy / sxx) + (1.0 - g)
+    return line, bg, m - h * s, h
+
+
+def coherent_line_table(zm: LineSpectrum, zs: LineSpectrum, positions: list[str], max_order: int) -> np.ndarray:
+    """table[N-1, j] (dB): power of the measured-minus-simulated residual M - H·S in the line bins of integer
+    order N at positions[j] over its median in the surrounding ±1 order, H the complex transfer measured /
+    simulated read on the ±COHERENT_RING orders around the line (the model-form error of the vehicle: a
+    smooth gain and phase): H = g·Hv + (1 - g), Hv = (S_ms/|S_ms|)·sqrt(S_mm/S_ss) (the Hv estimator,
+    unbiased when both runs carry alike sensor noise) and g the coherence magnitude |S_ms|/sqrt(S_mm·S_ss)
+    on the ring above its floor for unrelated runs (1/sqrt(n/2) for n ring bins, Hann-correlated in pairs),
+    rescaled to 0..1. Where the two runs share their content (g -> 1) that is Hv; where sensor noise
+    dominates the ring (g -> 0) the model's transmission is taken as it is (H -> 1): the H1 estimator
+    S_ms/S_ss alone is biased towards 0 there by the noise in S (a 0.2 mm order-4 polygon at 39 Hz on a
+    bogie frame was fitted 3.3 x too large), and Hv's phase is random.
+
+    The model runs on the user's geometry, so the track's content at a wheel order is the same realisation
+    in both runs and cancels in the residual, while a wheel-fixed line the model lacks (coherent over the
+    whole part) stays: an order-1 polygon (a line at 2·pi·r, where the track's own content on a bogie frame
+    is as strong as a 0.2 mm polygon's) stands +24 to +46 dB out of its residual neighbourhood for 0.06-0.22
+    mm (blind cases of session 14), where the power spectra of 48-revolution segments show +2 to +8 dB.
+    One window and no averaging: noise entries reach +7.5 dB (:data:`fit.COHERENT_MIN_DB`)."""
+    line, bg = coherent_line_powers(zm, zs, positions, max_order)
+    return 10 * np.log10(line / bg)
+
+
+def coherent_line_powers(zm: LineSpectrum, zs: LineSpectrum, positions: list[str], max_order: int
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """(line, neighbourhood) powers (max_order, n_positions) of the residual of :func:`coherent_line_table`:
+    mean |M - H·S|² in the line bins, median over the surrounding ±1 order, the latter at least
+    COHERENT_DEPTH x the measured one's (a cancellation deeper than 60 dB is arithmetic, not physics: a
+    simulation that reproduces the measurement bit for bit off the line would make every order a line)."""
+    line_p, bg_p = np.full((max_order, len(positions)), 1e-300), np.full((max_order, len(positions)), 1e-300)
+    for i in range(max_order):
+        for j, p in enumerate(positions):
+            line, bg, r, _ = _coherent_parts(zm, zs, i + 1, p)
+            if np.any(line) and np.any(bg):
+                line_p[i, j] = max(float(np.mean(np.abs(r[line]) ** 2)), 1e-300)
+                bg_p[i, j] = max(float(np.median(np.abs(r[bg]) ** 2)),
+                                 COHERENT_DEPTH * float(np.median(np.abs(zm.z[p][bg]) ** 2)), 1e-300)
+    return line_p, bg_p
+
+
+def coherent_line_fit(zm: LineSpectrum, zs: LineSpectrum, units: list[LineSpectrum], order: int,
+                      positions: list[str]) -> np.ndarray:
+    """Real coefficients c of the line sources ``units`` (each simulated alone, added to the model of ``zs``)
+    that best explain the residual M - H·S in the line bins of ``order`` over ``positions``: least squares of
+    Σ_k c_k·H·(U_k - S) against it (the line through the same transmission error as the content around it).
+    With two units of a line source in quadrature (phases 0 and pi/2) the source's amplitude is |c| and its
+    phase atan2(c_1, c_0) (cos(x + phi) = cos phi·cos x + sin phi·cos(x + pi/2))."""
+    rows, rhs = [], []
+    for p in positions:
+        line, _, r, h = _coherent_parts(zm, zs, order, p)
+        rows.append(np.column_stack([h * (u.z[p][line] - zs.z[p][line]) for u in units]))
+        rhs.append(r[line])
+    a, b = np.vstack(rows), np.concatenate(rhs)
+    c, *_ = np.linalg.lstsq(np.vstack([a.real, a.imag]), np.concatenate([b.real, b.imag]), rcond=None)
+    return c
 
 
 def line_excess_db(om: OrderSpectrum, os_: OrderSpectrum, order: float, pos: str, axis: int = 2,
