@@ -283,7 +283,7 @@ class WheelPolygon(Candidate):
         # survives a broadband change of floor or transmission); the comb (many orders: impacts) is
         # counted on the prominence only, so a raised noise floor near the top is no comb
         prom = wheel_order_prominence(om, ob, ctx.bogies, nmax, half_width=0.06)
-        # and on the coherent residual (signatures.coherent_line_table), which sees a line under the track's
+        # and on the coherent residual (signatures.coherent_line_powers), which sees a line under the track's
         # own content; its threshold COHERENT_MIN_DB maps onto LINE_MIN_DB (one window: noisier entries)
         e = np.maximum(wheel_orders(om, ob, ctx.bogies, nmax), prom)
         if ctx.coherent.seen:  # (a comb there is not: see CoherentLines)

@@ -149,15 +149,15 @@ class LineObjective:
         return alpha
 
 
-COHERENT_MIN_DB = 15.0  # a line of the coherent residual (signatures.coherent_line_table) the model lacks
+COHERENT_MIN_DB = 15.0  # a line of the coherent residual (signatures.coherent_line_powers) the model lacks
 COHERENT_MAX_ORDERS = 4  # lines at more wheel orders than this are a comb (the polygon's signature: ncomb < 4.5)
 
 
 class CoherentLines:
     """Wheel-order lines of the measured run that the model lacks, read on the residual measured - H·simulated
-    of one-window complex order spectra (:func:`signatures.coherent_line_table`), fitting part, vertical axis,
-    over the bogies (:func:`recording.bogie_positions`): what an order-1 polygon is seen by (its line at 2·pi·r is buried in the track's own
-    content in power spectra, which the residual cancels).
+    of one-window complex order spectra (:func:`signatures.coherent_line_powers`), fitting part, vertical
+    axis, over the bogies (:func:`recording.bogie_positions`): what an order-1 polygon is seen by (its line
+    at 2·pi·r is buried in the track's own content in power spectra, which the residual cancels).
 
     ``seen``: entries above COHERENT_MIN_DB (noise entries of the one-window residual reach +7.5 dB; a
     0.06 mm order-1 polygon over its own bogie +24 dB) at one to COHERENT_MAX_ORDERS wheel orders. More is a

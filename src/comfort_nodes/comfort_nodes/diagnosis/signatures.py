@@ -119,10 +119,13 @@ def _coherent_parts(zm: LineSpectrum, zs: LineSpectrum, order: int, pos: str
     return line, bg, m - h * s, h
 
 
-def coherent_line_table(zm: LineSpectrum, zs: LineSpectrum, positions: list[str], max_order: int) -> np.ndarray:
-    """table[N-1, j] (dB): power of the measured-minus-simulated residual M - H·S in the line bins of integer
-    order N at positions[j] over its median in the surrounding ±1 order, H the complex transfer measured /
-    simulated read on the ±COHERENT_RING orders around the line (the model-form error of the vehicle: a
+def coherent_line_powers(zm: LineSpectrum, zs: LineSpectrum, positions: list[str], max_order: int
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """(line, neighbourhood) powers [N-1, j]: mean power of the measured-minus-simulated residual M - H·S
+    in the line bins of integer order N at positions[j], and its median in the surrounding ±1 order (the
+    latter at least COHERENT_DEPTH x the measured one's: a cancellation deeper than 60 dB is arithmetic, not
+    physics); 10·log10(line / neighbourhood) is the table of lines the model lacks. In the residual, H is
+    the complex transfer measured / simulated read on the ±COHERENT_RING orders around the line (the model-form error of the vehicle: a
     smooth gain and phase): H = g·Hv + (1 - g), Hv = (S_ms/|S_ms|)·sqrt(S_mm/S_ss) (the Hv estimator,
     unbiased when both runs carry alike sensor noise) and g the coherence magnitude |S_ms|/sqrt(S_mm·S_ss)
     on the ring above its floor for unrelated runs (1/sqrt(n/2) for n ring bins, Hann-correlated in pairs),
@@ -137,16 +140,6 @@ def coherent_line_table(zm: LineSpectrum, zs: LineSpectrum, positions: list[str]
     is as strong as a 0.2 mm polygon's) stands +24 to +46 dB out of its residual neighbourhood for 0.06-0.22
     mm (blind cases of session 14), where the power spectra of 48-revolution segments show +2 to +8 dB.
     One window and no averaging: noise entries reach +7.5 dB (:data:`fit.COHERENT_MIN_DB`)."""
-    line, bg = coherent_line_powers(zm, zs, positions, max_order)
-    return 10 * np.log10(line / bg)
-
-
-def coherent_line_powers(zm: LineSpectrum, zs: LineSpectrum, positions: list[str], max_order: int
-                         ) -> tuple[np.ndarray, np.ndarray]:
-    """(line, neighbourhood) powers (max_order, n_positions) of the residual of :func:`coherent_line_table`:
-    mean |M - H·S|² in the line bins, median over the surrounding ±1 order, the latter at least
-    COHERENT_DEPTH x the measured one's (a cancellation deeper than 60 dB is arithmetic, not physics: a
-    simulation that reproduces the measurement bit for bit off the line would make every order a line)."""
     line_p, bg_p = np.full((max_order, len(positions)), 1e-300), np.full((max_order, len(positions)), 1e-300)
     for i in range(max_order):
         for j, p in enumerate(positions):
