@@ -143,7 +143,7 @@ class Context:
     @property
     def body_ends(self) -> list[str]:
         """Car-body floor sensors over the bogies (near the bending mode's antinodes at the ends)."""
-        return [p for p in ("front_bogie", "rear_bogie") if p in self.body] or self.body[:1]
+        return bogie_positions(self.body)
 
     @property
     def bogies(self) -> list[str]:

@@ -51,7 +51,7 @@ def order_spectrum(rec: Recording, wheel_radius_m: float, rev_per_seg: int = 48)
     over its neighbourhood saturated there (a polygon on a bogie frame fitted at 1/50 of its amplitude).
     Upsampled 8 x the gain varies by < 0.3 % up to 0.45·fs."""
     circ = 2 * np.pi * wheel_radius_m
-    grid, ds = chainage_grid(rec)
+    grid, ds = chainage_grid(rec, rec.chainage_m)
     per_rev = circ / ds
     nper = int(min(rev_per_seg * per_rev, len(grid) // 2))
     out = {}
@@ -63,10 +63,10 @@ def order_spectrum(rec: Recording, wheel_radius_m: float, rev_per_seg: int = 48)
     return OrderSpectrum(o, out)
 
 
-def chainage_grid(rec: Recording) -> tuple[np.ndarray, float]:
-    """Uniform chainage grid (m) over ``rec`` at the mean distance per sample, and its step (m)."""
+def chainage_grid(rec: Recording, chainage_m: np.ndarray) -> tuple[np.ndarray, float]:
+    """Uniform grid (m) over ``chainage_m`` at ``rec``'s mean distance per sample, and its step (m)."""
     ds = rec.mean_speed_mps / rec.fs_hz
-    return np.arange(rec.chainage_m[0], rec.chainage_m[-1], ds), ds
+    return np.arange(chainage_m[0], chainage_m[-1], ds), ds
 
 
 def on_chainage(rec: Recording, pos: str, chainage_m: np.ndarray, grid: np.ndarray) -> np.ndarray:
@@ -89,11 +89,10 @@ def line_spectrum(rec: Recording, chainage_m: np.ndarray, wheel_radius_m: float)
     """Order-tracked complex spectrum of the vertical axis, sample k of ``rec`` read at ``chainage_m[k]``
     (the measured run's chainage for a simulation of it too: the same grid, so the two spectra are
     comparable bin by bin, phase included)."""
-    ref = Recording(rec.t_s, rec.speed_mps, chainage_m, rec.acc, rec.name, rec.meta)
-    grid, ds = chainage_grid(ref)
+    grid, ds = chainage_grid(rec, chainage_m)
     w = signal.windows.hann(len(grid))
     order = np.fft.rfftfreq(len(grid), ds) * 2 * np.pi * wheel_radius_m
-    return LineSpectrum(order, {p: np.fft.rfft(on_chainage(ref, p, chainage_m, grid)[:, 2] * w)
+    return LineSpectrum(order, {p: np.fft.rfft(on_chainage(rec, p, chainage_m, grid)[:, 2] * w)
                                 for p in rec.positions})
 
 
